@@ -1,0 +1,78 @@
+cmake_minimum_required(VERSION 3.22)
+project(vipsodom VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VIPSODOM_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(VIPSODOM_BUILD_BENCH "Build the Google Benchmark target" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres 2.1 REQUIRED)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
+find_package(yaml-cpp REQUIRED)
+find_package(Boost 1.74 REQUIRED COMPONENTS program_options filesystem)
+find_package(Threads REQUIRED)
+
+# yaml-cpp on Debian 12 exports the plain target name `yaml-cpp`.
+if(TARGET yaml-cpp::yaml-cpp)
+  set(VIPSODOM_YAML_TARGET yaml-cpp::yaml-cpp)
+else()
+  set(VIPSODOM_YAML_TARGET yaml-cpp)
+endif()
+
+include(cmake/VipsodomLibrary.cmake)
+
+# Layering (ARCHITECTURE.md §1): each library links only the layers below it.
+vipsodom_add_library(graph
+  PUBLIC_DEPS Eigen3::Eigen Ceres::ceres ${VIPSODOM_YAML_TARGET})
+vipsodom_add_library(factors
+  PUBLIC_DEPS vipsodom::graph)
+vipsodom_add_library(perception
+  PUBLIC_DEPS Eigen3::Eigen ${OpenCV_LIBS} ${VIPSODOM_YAML_TARGET})
+vipsodom_add_library(datasets
+  PUBLIC_DEPS vipsodom::perception vipsodom::graph ${VIPSODOM_YAML_TARGET})
+vipsodom_add_library(frontend
+  PUBLIC_DEPS vipsodom::datasets vipsodom::perception)
+vipsodom_add_library(odometry
+  PUBLIC_DEPS vipsodom::frontend vipsodom::factors vipsodom::datasets
+              vipsodom::perception vipsodom::graph)
+vipsodom_add_library(experiments
+  PUBLIC_DEPS vipsodom::odometry vipsodom::datasets Boost::filesystem Threads::Threads)
+
+configure_file(cmake/version.h.in
+  ${CMAKE_CURRENT_BINARY_DIR}/generated/vipsodom/version.h @ONLY)
+
+file(GLOB VIPSODOM_CLI_SOURCES CONFIGURE_DEPENDS experiments/app/*.cpp)
+add_executable(vipsodom ${VIPSODOM_CLI_SOURCES})
+target_include_directories(vipsodom PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(vipsodom PRIVATE vipsodom::experiments Boost::program_options)
+target_compile_options(vipsodom PRIVATE ${VIPSODOM_WARNINGS})
+install(TARGETS vipsodom RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+if(VIPSODOM_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# Exported package: find_package(vipsodom) gives vipsodom::graph, vipsodom::factors, ...
+install(EXPORT vipsodomTargets NAMESPACE vipsodom::
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vipsodom)
+configure_package_config_file(cmake/vipsodomConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/vipsodomConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vipsodom)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vipsodomConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vipsodomConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/vipsodomConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/vipsodom)
+export(EXPORT vipsodomTargets NAMESPACE vipsodom::
+  FILE ${CMAKE_CURRENT_BINARY_DIR}/vipsodomTargets.cmake)

@@ -1,0 +1,20 @@
+// The one list of built-in factor kinds: adding a factor kind is one line here.
+#include "vipsodom/factors/builtin_factors.h"
+
+#include "vipsodom/graph/factor_registry.h"
+
+namespace vipsodom::factors {
+
+// Each factor's source file defines its kind descriptor.
+FactorKind priorKind();
+FactorKind betweenKind();
+FactorKind reprojectionKind();
+FactorKind psRegistrationKind();
+FactorKind imuWssKind();
+
+void registerBuiltinFactors() {
+  FactorRegistry& registry = FactorRegistry::global();
+  for (auto make : {priorKind, betweenKind, reprojectionKind, psRegistrationKind, imuWssKind}) registry.add(make(), /*add_if_missing=*/true);
+}
+
+}  // namespace vipsodom::factors

@@ -1,0 +1,84 @@
+// CeresBackend: solves a FactorGraph over Values with Ceres. It keeps one ceres::Problem
+// (with enable_fast_removal) across calls and updates it incrementally: residual blocks of
+// factors added since the last call are added, those of removed factors removed, and
+// parameter blocks of keys no longer used are dropped — the sliding-window pattern.
+#pragma once
+
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+
+#include "vipsodom/graph/factor_graph.h"
+#include "vipsodom/graph/values.h"
+
+namespace YAML {
+class Node;
+}
+
+namespace vipsodom {
+
+struct SolverOptions {
+  // DENSE_QR, DENSE_NORMAL_CHOLESKY, SPARSE_NORMAL_CHOLESKY (SuiteSparse), DENSE_SCHUR,
+  // SPARSE_SCHUR, ITERATIVE_SCHUR, CGNR.
+  std::string linear_solver = "SPARSE_NORMAL_CHOLESKY";
+  std::string trust_region = "LEVENBERG_MARQUARDT";  // or DOGLEG
+  int max_iterations = 50;
+  double max_time_s = 1e6;
+  int num_threads = 1;
+  double function_tolerance = 1e-6;
+  double gradient_tolerance = 1e-10;
+  double parameter_tolerance = 1e-8;
+  bool verbose = false;  // Ceres' per-iteration progress to stdout
+
+  // Reads the keys above from a map (`backend.solver` in configs); unknown keys and values
+  // are errors naming the key and the accepted values.
+  static SolverOptions fromYaml(const YAML::Node& node, const std::string& context = "solver");
+  ceres::Solver::Options toCeres() const;
+};
+
+struct SolveSummary {
+  bool usable = false;  // Ceres' IsSolutionUsable()
+  double initial_cost = 0.0;
+  double final_cost = 0.0;
+  int iterations = 0;
+  double solve_time_s = 0.0;
+  std::string termination;  // Ceres termination type and message
+  std::map<std::string, double> cost_by_kind_before;
+  std::map<std::string, double> cost_by_kind_after;
+  std::string brief_report;
+};
+
+class CeresBackend {
+ public:
+  explicit CeresBackend(SolverOptions options = {});
+  ~CeresBackend();
+
+  // Optimizes every key of `graph` except `constant_keys` in place in `values`. Throws
+  // std::invalid_argument naming the key when a factor's variable is missing or has the
+  // wrong type. The same Values object should be passed on every call for incremental
+  // reuse (a different one triggers a rebuild).
+  SolveSummary solve(const FactorGraph& graph, Values& values,
+                     const std::set<Key>& constant_keys = {});
+
+  const SolverOptions& options() const { return options_; }
+  void setOptions(SolverOptions options) { options_ = std::move(options); }
+  // Number of residual blocks currently in the persistent problem (for tests).
+  int numResidualBlocks() const;
+  // Drops the persistent problem; the next solve builds it from scratch.
+  void reset();
+
+ private:
+  void synchronize(const FactorGraph& graph, Values& values, const std::set<Key>& constant_keys);
+
+  SolverOptions options_;
+  std::unique_ptr<ceres::Problem> problem_;
+  const Values* values_seen_ = nullptr;
+  std::map<FactorHandle, std::pair<const Factor*, ceres::ResidualBlockId>> residual_blocks_;
+  std::map<Key, double*> parameter_blocks_;
+};
+
+}  // namespace vipsodom

@@ -1,0 +1,206 @@
+#include "vipsodom/graph/ceres_backend.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <stdexcept>
+
+namespace vipsodom {
+namespace {
+
+ceres::LinearSolverType parseLinearSolver(const std::string& name, const std::string& context) {
+  ceres::LinearSolverType type;
+  if (!ceres::StringToLinearSolverType(name, &type)) {
+    throw std::invalid_argument(context + ".linear_solver: unknown '" + name +
+                                "'; accepted: DENSE_QR, DENSE_NORMAL_CHOLESKY, "
+                                "SPARSE_NORMAL_CHOLESKY, DENSE_SCHUR, SPARSE_SCHUR, "
+                                "ITERATIVE_SCHUR, CGNR");
+  }
+  return type;
+}
+
+ceres::TrustRegionStrategyType parseTrustRegion(const std::string& name,
+                                                const std::string& context) {
+  ceres::TrustRegionStrategyType type;
+  if (!ceres::StringToTrustRegionStrategyType(name, &type)) {
+    throw std::invalid_argument(context + ".trust_region: unknown '" + name +
+                                "'; accepted: LEVENBERG_MARQUARDT, DOGLEG");
+  }
+  return type;
+}
+
+}  // namespace
+
+SolverOptions SolverOptions::fromYaml(const YAML::Node& node, const std::string& context) {
+  SolverOptions options;
+  if (!node || node.IsNull()) return options;
+  if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map");
+  for (const auto& item : node) {
+    const auto key = item.first.as<std::string>();
+    const std::string where = context + "." + key;
+    try {
+      if (key == "linear_solver") {
+        options.linear_solver = item.second.as<std::string>();
+        parseLinearSolver(options.linear_solver, context);
+      } else if (key == "trust_region") {
+        options.trust_region = item.second.as<std::string>();
+        parseTrustRegion(options.trust_region, context);
+      } else if (key == "max_iterations") {
+        options.max_iterations = item.second.as<int>();
+      } else if (key == "max_time_s") {
+        options.max_time_s = item.second.as<double>();
+      } else if (key == "num_threads") {
+        options.num_threads = item.second.as<int>();
+      } else if (key == "function_tolerance") {
+        options.function_tolerance = item.second.as<double>();
+      } else if (key == "gradient_tolerance") {
+        options.gradient_tolerance = item.second.as<double>();
+      } else if (key == "parameter_tolerance") {
+        options.parameter_tolerance = item.second.as<double>();
+      } else if (key == "verbose") {
+        options.verbose = item.second.as<bool>();
+      } else {
+        throw std::invalid_argument(
+            where + ": unknown key; accepted: linear_solver, trust_region, max_iterations, "
+                    "max_time_s, num_threads, function_tolerance, gradient_tolerance, "
+                    "parameter_tolerance, verbose");
+      }
+    } catch (const YAML::Exception& e) {
+      throw std::invalid_argument(where + ": " + e.what());
+    }
+  }
+  if (options.max_iterations < 0 || options.num_threads < 1 || !(options.max_time_s > 0.0)) {
+    throw std::invalid_argument(context +
+                                ": max_iterations >= 0, num_threads >= 1, max_time_s > 0 required");
+  }
+  return options;
+}
+
+ceres::Solver::Options SolverOptions::toCeres() const {
+  ceres::Solver::Options out;
+  out.linear_solver_type = parseLinearSolver(linear_solver, "solver");
+  out.trust_region_strategy_type = parseTrustRegion(trust_region, "solver");
+  out.max_num_iterations = max_iterations;
+  out.max_solver_time_in_seconds = max_time_s;
+  out.num_threads = num_threads;
+  out.function_tolerance = function_tolerance;
+  out.gradient_tolerance = gradient_tolerance;
+  out.parameter_tolerance = parameter_tolerance;
+  out.minimizer_progress_to_stdout = verbose;
+  out.logging_type = verbose ? ceres::PER_MINIMIZER_ITERATION : ceres::SILENT;
+  return out;
+}
+
+CeresBackend::CeresBackend(SolverOptions options) : options_(std::move(options)) {
+  options_.toCeres();  // validates names early
+}
+
+CeresBackend::~CeresBackend() = default;
+
+void CeresBackend::reset() {
+  problem_.reset();
+  values_seen_ = nullptr;
+  residual_blocks_.clear();
+  parameter_blocks_.clear();
+}
+
+int CeresBackend::numResidualBlocks() const {
+  return problem_ ? problem_->NumResidualBlocks() : 0;
+}
+
+void CeresBackend::synchronize(const FactorGraph& graph, Values& values,
+                               const std::set<Key>& constant_keys) {
+  // Any block that moved (a different Values, or a key erased and re-inserted) makes the
+  // persistent problem stale: rebuild from scratch then.
+  bool rebuild = !problem_ || values_seen_ != &values;
+  for (const auto& [key, block] : parameter_blocks_) {
+    if (rebuild) break;
+    if (!values.exists(key) || values.data(key) != block) rebuild = true;
+  }
+  if (rebuild) {
+    reset();
+    ceres::Problem::Options problem_options;
+    problem_options.enable_fast_removal = true;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_ = std::make_unique<ceres::Problem>(problem_options);
+    values_seen_ = &values;
+  }
+
+  // Drop residual blocks of factors that left the graph (or were replaced).
+  for (auto it = residual_blocks_.begin(); it != residual_blocks_.end();) {
+    if (!graph.contains(it->first) || graph.at(it->first).get() != it->second.first) {
+      problem_->RemoveResidualBlock(it->second.second);
+      it = residual_blocks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+
+  for (const auto& [handle, factor] : graph.factors()) {
+    if (residual_blocks_.count(handle)) continue;
+    const auto types = factor->variableTypes();
+    std::vector<double*> blocks;
+    for (std::size_t i = 0; i < factor->keys().size(); ++i) {
+      const Key key = factor->keys()[i];
+      if (!values.exists(key)) {
+        throw std::invalid_argument(factor->kind() + " factor on " +
+                                    keysToString(factor->keys()) + ": variable " +
+                                    keyToString(key) + " is not in Values");
+      }
+      double* block = values.mutableData(key, types[i]);
+      if (!parameter_blocks_.count(key)) {
+        const VariableType& type = values.type(key);
+        problem_->AddParameterBlock(block, type.ambient_size,
+                                    const_cast<ceres::Manifold*>(type.manifold.get()));
+        parameter_blocks_.emplace(key, block);
+      }
+      blocks.push_back(block);
+    }
+    ceres::LossFunction* loss = factor->robustLoss().makeCeresLoss().release();
+    const ceres::ResidualBlockId id =
+        problem_->AddResidualBlock(Factor::makeCostFunction(factor), loss, blocks);
+    residual_blocks_.emplace(handle, std::make_pair(factor.get(), id));
+  }
+
+  // Parameter blocks no factor uses any more.
+  const std::set<Key> used = graph.keys();
+  for (auto it = parameter_blocks_.begin(); it != parameter_blocks_.end();) {
+    if (!used.count(it->first)) {
+      problem_->RemoveParameterBlock(it->second);
+      it = parameter_blocks_.erase(it);
+    } else {
+      ++it;
+    }
+  }
+  for (const auto& [key, block] : parameter_blocks_) {
+    if (constant_keys.count(key)) {
+      problem_->SetParameterBlockConstant(block);
+    } else {
+      problem_->SetParameterBlockVariable(block);
+    }
+  }
+}
+
+SolveSummary CeresBackend::solve(const FactorGraph& graph, Values& values,
+                                 const std::set<Key>& constant_keys) {
+  SolveSummary summary;
+  synchronize(graph, values, constant_keys);
+  summary.cost_by_kind_before = graph.errorByKind(values);
+  if (graph.empty()) {
+    summary.usable = true;
+    return summary;
+  }
+  ceres::Solver::Summary ceres_summary;
+  ceres::Solve(options_.toCeres(), problem_.get(), &ceres_summary);
+  summary.usable = ceres_summary.IsSolutionUsable();
+  summary.initial_cost = ceres_summary.initial_cost;
+  summary.final_cost = ceres_summary.final_cost;
+  summary.iterations = static_cast<int>(ceres_summary.iterations.size());
+  summary.solve_time_s = ceres_summary.total_time_in_seconds;
+  summary.termination = ceres::TerminationTypeToString(ceres_summary.termination_type) +
+                        std::string(": ") + ceres_summary.message;
+  summary.brief_report = ceres_summary.BriefReport();
+  summary.cost_by_kind_after = graph.errorByKind(values);
+  return summary;
+}
+
+}  // namespace vipsodom

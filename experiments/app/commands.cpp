@@ -1,0 +1,16 @@
+// The one place where subcommands are registered. Each command's implementation lives in
+// its own cmd_<name>.cpp and exposes a factory declared here.
+#include "cli_command.h"
+
+namespace vipsodom::cli {
+
+CliCommand makeSelfcheckCommand();
+
+const std::vector<CliCommand>& allCommands() {
+  static const std::vector<CliCommand> commands = {
+      makeSelfcheckCommand(),
+  };
+  return commands;
+}
+
+}  // namespace vipsodom::cli

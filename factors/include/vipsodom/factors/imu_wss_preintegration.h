@@ -1,0 +1,200 @@
+// IMU + wheel-speed (WSS) preintegration between two keyframes (ARCHITECTURE.md §4).
+//
+// From raw gyro/accel samples and the scalar speed of the rear-right wheel it forms, by
+// midpoint integration at the linearization biases (b_a, b_g),
+//   ΔR, Δv, Δp   the usual VINS/Forster deltas in the frame b_i,
+//   η            the wheel displacement Σ R_{b_i b_t} (R_b_o v_o(t)) dt, v_o = (v_wss, 0, 0),
+// their first-order Jacobians w.r.t. the biases, and the covariance of the error state
+//   [δp, δθ, δv, δb_a, δb_g (, δη)]   (15, or 18 with WSS; the order of the factor residual)
+// propagated from continuous-time noise densities. The error state is "true minus
+// preintegrated": ΔR_true = ΔR Exp(δθ), Δv_true = Δv + δv, ...
+//
+// Noise discretization: a density σ (unit/√Hz) of a white measurement noise becomes σ²/Δt
+// per integration step, a random-walk density σ_w becomes σ_w² Δt. The midpoint rule shares
+// each sample between two steps; its averaged noise has the same low-frequency power as
+// independent per-step noise, so the propagated covariance is exact up to O(Δt / T).
+//
+// Samples are plain structs so this layer does not depend on the datasets layer.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+namespace YAML {
+class Node;
+}
+
+namespace vipsodom::factors {
+
+// One IMU sample: angular rate (rad/s) and specific force (m/s²) in the body frame b.
+struct ImuMeasurement {
+  double t = 0.0;
+  Eigen::Vector3d gyro = Eigen::Vector3d::Zero();
+  Eigen::Vector3d accel = Eigen::Vector3d::Zero();
+};
+
+// One wheel-speed sample: scalar forward speed (m/s) of the rear-right wheel.
+struct WheelSpeedMeasurement {
+  double t = 0.0;
+  double speed = 0.0;
+};
+
+// Full wheel-frame velocity v_o. The sensor gives (speed, 0, 0) under the non-holonomic
+// assumption; this form exists for callers with a slip model and for tests that perturb
+// the lateral/vertical pseudo-measurements.
+struct WheelVelocityMeasurement {
+  double t = 0.0;
+  Eigen::Vector3d velocity_o = Eigen::Vector3d::Zero();
+};
+
+// Continuous-time noise densities. Defaults: EuRoC's ADIS16448 for the IMU, a typical
+// production WSS for the wheel.
+struct ImuWssNoise {
+  double gyro_noise_density = 1.6968e-4;          // rad/s/√Hz
+  double accel_noise_density = 2.0e-3;            // m/s²/√Hz
+  double gyro_bias_random_walk = 1.9393e-5;       // rad/s²/√Hz
+  double accel_bias_random_walk = 3.0e-3;         // m/s³/√Hz
+  double wheel_speed_noise_density = 0.02;        // m/s/√Hz, along the wheel's x axis
+  double lateral_velocity_noise_density = 0.01;   // m/s/√Hz, non-holonomic y (slip)
+  double vertical_velocity_noise_density = 0.01;  // m/s/√Hz, non-holonomic z (bounce)
+
+  // Throws std::invalid_argument naming the first non-positive density.
+  void validate(bool use_wss) const;
+};
+
+// Wheel frame o in the body (IMU) frame: lever arm and rotation from calibration.
+struct WheelExtrinsics {
+  Eigen::Vector3d p_b_o = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d R_b_o = Eigen::Matrix3d::Identity();
+};
+
+// Bias change (norm of linearization bias minus current estimate) beyond which the
+// first-order correction is replaced by a full re-propagation.
+struct RepropagationThreshold {
+  double accel_bias = 0.1;  // m/s²
+  double gyro_bias = 0.01;  // rad/s
+};
+
+struct ImuWssPreintegrationOptions {
+  bool use_wss = true;
+  ImuWssNoise noise;
+  WheelExtrinsics wheel;
+  RepropagationThreshold threshold;
+};
+
+// Navigation state used for prediction: R_w_b, p_w_b, v_w (world frame).
+struct NavState {
+  Eigen::Matrix3d R_w_b = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p_w_b = Eigen::Vector3d::Zero();
+  Eigen::Vector3d v_w = Eigen::Vector3d::Zero();
+};
+
+class ImuWssPreintegration {
+ public:
+  static constexpr int kP = 0, kTheta = 3, kV = 6, kBa = 9, kBg = 12, kEta = 15;
+  using Matrix18 = Eigen::Matrix<double, 18, 18>;
+
+  // IMU samples must cover [t_i, t_j] (one at or before t_i and one at or after t_j) and be
+  // strictly increasing in time; so must the wheel samples when options.use_wss. Values at
+  // t_i and t_j are linearly interpolated. Throws std::invalid_argument otherwise.
+  ImuWssPreintegration(const ImuWssPreintegrationOptions& options, double t_i, double t_j,
+                       const std::vector<ImuMeasurement>& imu,
+                       const std::vector<WheelSpeedMeasurement>& wheel,
+                       const Eigen::Vector3d& accel_bias, const Eigen::Vector3d& gyro_bias);
+  ImuWssPreintegration(const ImuWssPreintegrationOptions& options, double t_i, double t_j,
+                       const std::vector<ImuMeasurement>& imu,
+                       const std::vector<WheelVelocityMeasurement>& wheel,
+                       const Eigen::Vector3d& accel_bias, const Eigen::Vector3d& gyro_bias);
+
+  // Integrates again from the stored samples at new linearization biases.
+  void repropagate(const Eigen::Vector3d& accel_bias, const Eigen::Vector3d& gyro_bias);
+  // Re-propagates when the estimate moved beyond options().threshold from the
+  // linearization biases; returns whether it did.
+  bool updateBiasEstimate(const Eigen::Vector3d& accel_bias, const Eigen::Vector3d& gyro_bias);
+
+  const ImuWssPreintegrationOptions& options() const { return options_; }
+  bool useWss() const { return options_.use_wss; }
+  int dimension() const { return options_.use_wss ? 18 : 15; }
+  double tI() const { return t_i_; }
+  double tJ() const { return t_j_; }
+  double deltaT() const { return t_j_ - t_i_; }
+  int numSteps() const { return static_cast<int>(grid_.size()) - 1; }
+
+  // Deltas at the linearization biases.
+  const Eigen::Matrix3d& deltaR() const { return delta_R_; }
+  const Eigen::Vector3d& deltaV() const { return delta_v_; }
+  const Eigen::Vector3d& deltaP() const { return delta_p_; }
+  const Eigen::Vector3d& eta() const { return eta_; }
+  const Eigen::Vector3d& linearizationAccelBias() const { return accel_bias_lin_; }
+  const Eigen::Vector3d& linearizationGyroBias() const { return gyro_bias_lin_; }
+
+  // First-order bias Jacobians: ΔR(b_g + δ) ≈ ΔR Exp(dR_dbg δ), Δv(b + δ) ≈ Δv + dv_db δ, ...
+  Eigen::Matrix3d dR_dbg() const { return jacobian_.block<3, 3>(kTheta, kBg); }
+  Eigen::Matrix3d dv_dba() const { return jacobian_.block<3, 3>(kV, kBa); }
+  Eigen::Matrix3d dv_dbg() const { return jacobian_.block<3, 3>(kV, kBg); }
+  Eigen::Matrix3d dp_dba() const { return jacobian_.block<3, 3>(kP, kBa); }
+  Eigen::Matrix3d dp_dbg() const { return jacobian_.block<3, 3>(kP, kBg); }
+  Eigen::Matrix3d deta_dbg() const { return jacobian_.block<3, 3>(kEta, kBg); }
+
+  // Deltas corrected to first order for biases (b_a, b_g).
+  Eigen::Matrix3d correctedDeltaR(const Eigen::Vector3d& gyro_bias) const;
+  Eigen::Vector3d correctedDeltaV(const Eigen::Vector3d& accel_bias,
+                                  const Eigen::Vector3d& gyro_bias) const;
+  Eigen::Vector3d correctedDeltaP(const Eigen::Vector3d& accel_bias,
+                                  const Eigen::Vector3d& gyro_bias) const;
+  Eigen::Vector3d correctedEta(const Eigen::Vector3d& gyro_bias) const;
+
+  // State at t_j predicted from the state at t_i with bias-corrected deltas.
+  NavState predict(const NavState& state_i, const Eigen::Vector3d& accel_bias,
+                   const Eigen::Vector3d& gyro_bias, const Eigen::Vector3d& gravity_w) const;
+
+  // Covariance of the error state (dimension() x dimension()).
+  Eigen::MatrixXd covariance() const { return covariance_.topLeftCorner(dimension(), dimension()); }
+
+ private:
+  struct GridSample {
+    double t;
+    Eigen::Vector3d gyro;
+    Eigen::Vector3d accel;
+    Eigen::Vector3d velocity_o;
+  };
+  void buildGrid(const std::vector<ImuMeasurement>& imu,
+                 const std::vector<WheelVelocityMeasurement>& wheel);
+  void integrate();
+
+  ImuWssPreintegrationOptions options_;
+  double t_i_ = 0.0;
+  double t_j_ = 0.0;
+  std::vector<GridSample> grid_;  // integration nodes from t_i to t_j
+  Eigen::Vector3d accel_bias_lin_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d gyro_bias_lin_ = Eigen::Vector3d::Zero();
+
+  Eigen::Matrix3d delta_R_ = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d delta_v_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d delta_p_ = Eigen::Vector3d::Zero();
+  Eigen::Vector3d eta_ = Eigen::Vector3d::Zero();
+  Matrix18 jacobian_ = Matrix18::Identity();  // d(error state at t_j)/d(error state at t_i)
+  Matrix18 covariance_ = Matrix18::Zero();
+};
+
+// `factors: { imu_wss: { enabled, use_wss, gravity, noise: {...},
+//                        repropagation_threshold: {accel_bias, gyro_bias} } }`.
+// Missing keys keep the documented defaults; unknown keys and bad values are errors that
+// name the key (e.g. "factors.imu_wss.noise.gyro_noise_density: expected a positive number").
+struct ImuWssConfig {
+  bool enabled = true;
+  bool use_wss = true;
+  Eigen::Vector3d gravity_w = Eigen::Vector3d(0.0, 0.0, -9.81);
+  ImuWssNoise noise;
+  RepropagationThreshold repropagation_threshold;
+
+  // `node` is the imu_wss block; `context` its location for messages.
+  static ImuWssConfig fromYaml(const YAML::Node& node,
+                               const std::string& context = "factors.imu_wss");
+  // Options for a preintegration with the given wheel calibration.
+  ImuWssPreintegrationOptions preintegrationOptions(const WheelExtrinsics& wheel) const;
+};
+
+}  // namespace vipsodom::factors

@@ -1,0 +1,377 @@
+#include "vipsodom/factors/imu_wss_preintegration.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "vipsodom/graph/so3.h"
+
+namespace vipsodom::factors {
+namespace {
+
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+
+std::string timeText(double t) {
+  std::ostringstream out;
+  out.precision(12);
+  out << t;
+  return out.str();
+}
+
+template <class Sample>
+void checkCoverage(const std::vector<Sample>& samples, double t_i, double t_j,
+                   const std::string& what) {
+  if (samples.size() < 2) {
+    throw std::invalid_argument("imu_wss preintegration: need at least 2 " + what +
+                                " samples, got " + std::to_string(samples.size()));
+  }
+  for (std::size_t k = 1; k < samples.size(); ++k) {
+    if (!(samples[k].t > samples[k - 1].t)) {
+      throw std::invalid_argument("imu_wss preintegration: " + what +
+                                  " sample times must increase strictly (sample " +
+                                  std::to_string(k) + " at t=" + timeText(samples[k].t) + ")");
+    }
+  }
+  if (samples.front().t > t_i || samples.back().t < t_j) {
+    throw std::invalid_argument("imu_wss preintegration: " + what + " samples cover [" +
+                                timeText(samples.front().t) + ", " + timeText(samples.back().t) +
+                                "], need [" + timeText(t_i) + ", " + timeText(t_j) + "]");
+  }
+}
+
+// Index k with samples[k].t <= t < samples[k+1].t (clamped so that k+1 is valid).
+template <class Sample>
+std::size_t bracket(const std::vector<Sample>& samples, double t) {
+  auto it = std::upper_bound(samples.begin(), samples.end(), t,
+                             [](double value, const Sample& s) { return value < s.t; });
+  std::size_t k = it == samples.begin() ? 0 : static_cast<std::size_t>(it - samples.begin()) - 1;
+  return std::min(k, samples.size() - 2);
+}
+
+double weightAt(double t0, double t1, double t) { return (t - t0) / (t1 - t0); }
+
+}  // namespace
+
+void ImuWssNoise::validate(bool use_wss) const {
+  const std::pair<const char*, double> entries[] = {
+      {"gyro_noise_density", gyro_noise_density},
+      {"accel_noise_density", accel_noise_density},
+      {"gyro_bias_random_walk", gyro_bias_random_walk},
+      {"accel_bias_random_walk", accel_bias_random_walk},
+      {"wheel_speed_noise_density", wheel_speed_noise_density},
+      {"lateral_velocity_noise_density", lateral_velocity_noise_density},
+      {"vertical_velocity_noise_density", vertical_velocity_noise_density}};
+  const int count = use_wss ? 7 : 4;
+  for (int k = 0; k < count; ++k) {
+    if (!(entries[k].second > 0.0) || !std::isfinite(entries[k].second)) {
+      throw std::invalid_argument(std::string("imu_wss noise: ") + entries[k].first +
+                                  " must be a positive finite density, got " +
+                                  std::to_string(entries[k].second));
+    }
+  }
+}
+
+ImuWssPreintegration::ImuWssPreintegration(const ImuWssPreintegrationOptions& options, double t_i,
+                                           double t_j, const std::vector<ImuMeasurement>& imu,
+                                           const std::vector<WheelSpeedMeasurement>& wheel,
+                                           const Vector3d& accel_bias, const Vector3d& gyro_bias)
+    : options_(options), t_i_(t_i), t_j_(t_j) {
+  std::vector<WheelVelocityMeasurement> velocities;
+  velocities.reserve(wheel.size());
+  for (const auto& w : wheel) velocities.push_back({w.t, Vector3d(w.speed, 0.0, 0.0)});
+  options_.noise.validate(options_.use_wss);
+  buildGrid(imu, velocities);
+  repropagate(accel_bias, gyro_bias);
+}
+
+ImuWssPreintegration::ImuWssPreintegration(const ImuWssPreintegrationOptions& options, double t_i,
+                                           double t_j, const std::vector<ImuMeasurement>& imu,
+                                           const std::vector<WheelVelocityMeasurement>& wheel,
+                                           const Vector3d& accel_bias, const Vector3d& gyro_bias)
+    : options_(options), t_i_(t_i), t_j_(t_j) {
+  options_.noise.validate(options_.use_wss);
+  buildGrid(imu, wheel);
+  repropagate(accel_bias, gyro_bias);
+}
+
+void ImuWssPreintegration::buildGrid(const std::vector<ImuMeasurement>& imu,
+                                     const std::vector<WheelVelocityMeasurement>& wheel) {
+  if (!(t_j_ > t_i_)) {
+    throw std::invalid_argument("imu_wss preintegration: t_j (" + timeText(t_j_) +
+                                ") must be after t_i (" + timeText(t_i_) + ")");
+  }
+  checkCoverage(imu, t_i_, t_j_, "IMU");
+  if (options_.use_wss) checkCoverage(wheel, t_i_, t_j_, "wheel-speed");
+
+  // Nodes: t_i, the IMU stamps strictly inside, t_j. Stamps within 1 ns of a keyframe time
+  // are merged into it so that no step is degenerate.
+  constexpr double kMergeTime = 1e-9;
+  std::vector<double> times{t_i_};
+  for (const auto& s : imu) {
+    if (s.t > t_i_ + kMergeTime && s.t < t_j_ - kMergeTime) times.push_back(s.t);
+  }
+  times.push_back(t_j_);
+
+  grid_.clear();
+  grid_.reserve(times.size());
+  for (double t : times) {
+    GridSample node{t, Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()};
+    const std::size_t k = bracket(imu, t);
+    const double a = weightAt(imu[k].t, imu[k + 1].t, t);
+    node.gyro = (1.0 - a) * imu[k].gyro + a * imu[k + 1].gyro;
+    node.accel = (1.0 - a) * imu[k].accel + a * imu[k + 1].accel;
+    if (options_.use_wss) {
+      const std::size_t m = bracket(wheel, t);
+      const double b = weightAt(wheel[m].t, wheel[m + 1].t, t);
+      node.velocity_o = (1.0 - b) * wheel[m].velocity_o + b * wheel[m + 1].velocity_o;
+    }
+    grid_.push_back(node);
+  }
+}
+
+void ImuWssPreintegration::repropagate(const Vector3d& accel_bias, const Vector3d& gyro_bias) {
+  accel_bias_lin_ = accel_bias;
+  gyro_bias_lin_ = gyro_bias;
+  integrate();
+}
+
+bool ImuWssPreintegration::updateBiasEstimate(const Vector3d& accel_bias,
+                                              const Vector3d& gyro_bias) {
+  const bool moved = (accel_bias - accel_bias_lin_).norm() > options_.threshold.accel_bias ||
+                     (gyro_bias - gyro_bias_lin_).norm() > options_.threshold.gyro_bias;
+  if (moved) repropagate(accel_bias, gyro_bias);
+  return moved;
+}
+
+void ImuWssPreintegration::integrate() {
+  using so3::skew;
+  const ImuWssNoise& noise = options_.noise;
+  const Matrix3d& R_b_o = options_.wheel.R_b_o;
+  const Matrix3d I3 = Matrix3d::Identity();
+
+  delta_R_.setIdentity();
+  delta_v_.setZero();
+  delta_p_.setZero();
+  eta_.setZero();
+  jacobian_.setIdentity();
+  covariance_.setZero();
+
+  Matrix18 F;
+  Eigen::Matrix<double, 18, 15> G;
+  Eigen::Matrix<double, 15, 1> q_diag;
+  for (std::size_t k = 0; k + 1 < grid_.size(); ++k) {
+    const GridSample& s0 = grid_[k];
+    const GridSample& s1 = grid_[k + 1];
+    const double dt = s1.t - s0.t;
+
+    // Nominal midpoint step.
+    const Vector3d omega = 0.5 * (s0.gyro + s1.gyro) - gyro_bias_lin_;
+    const Vector3d phi = omega * dt;
+    const Matrix3d dR_step = so3::expMatrix(phi);
+    const Matrix3d R0 = delta_R_;
+    const Matrix3d R1 = R0 * dR_step;
+    const Vector3d a0 = s0.accel - accel_bias_lin_;
+    const Vector3d a1 = s1.accel - accel_bias_lin_;
+    const Vector3d accel_mid = 0.5 * (R0 * a0 + R1 * a1);
+    const Vector3d u0 = R_b_o * s0.velocity_o;
+    const Vector3d u1 = R_b_o * s1.velocity_o;
+
+    delta_p_ += delta_v_ * dt + 0.5 * accel_mid * dt * dt;
+    delta_v_ += accel_mid * dt;
+    eta_ += 0.5 * (R0 * u0 + R1 * u1) * dt;
+    delta_R_ = R1;
+
+    // Linearized error dynamics e_{k+1} = F e_k + G n (see the header for the error state).
+    const Matrix3d A = dR_step.transpose();
+    const Matrix3d Jr_dt = so3::rightJacobian(phi) * dt;
+    const Matrix3d M_theta = -0.5 * R0 * skew(a0) - 0.5 * R1 * skew(a1) * A;  // ∂ā/∂δθ
+    const Matrix3d M_bg = 0.5 * R1 * skew(a1) * Jr_dt;                        // ∂ā/∂δb_g
+    const Matrix3d M_ba = -0.5 * (R0 + R1);                                   // ∂ā/∂δb_a
+    const Matrix3d E_theta = -0.5 * R0 * skew(u0) - 0.5 * R1 * skew(u1) * A;  // ∂ū/∂δθ
+    const Matrix3d E_bg = 0.5 * R1 * skew(u1) * Jr_dt;                        // ∂ū/∂δb_g
+
+    F.setIdentity();
+    F.block<3, 3>(kP, kTheta) = 0.5 * dt * dt * M_theta;
+    F.block<3, 3>(kP, kV) = I3 * dt;
+    F.block<3, 3>(kP, kBa) = 0.5 * dt * dt * M_ba;
+    F.block<3, 3>(kP, kBg) = 0.5 * dt * dt * M_bg;
+    F.block<3, 3>(kTheta, kTheta) = A;
+    F.block<3, 3>(kTheta, kBg) = -Jr_dt;
+    F.block<3, 3>(kV, kTheta) = dt * M_theta;
+    F.block<3, 3>(kV, kBa) = dt * M_ba;
+    F.block<3, 3>(kV, kBg) = dt * M_bg;
+    F.block<3, 3>(kEta, kTheta) = dt * E_theta;
+    F.block<3, 3>(kEta, kBg) = dt * E_bg;
+
+    // Noise inputs: n_g, n_a (measurement), n_ba, n_bg (random walk), n_o (wheel frame).
+    G.setZero();
+    G.block<3, 3>(kP, 0) = 0.5 * dt * dt * M_bg;
+    G.block<3, 3>(kP, 3) = 0.5 * dt * dt * M_ba;
+    G.block<3, 3>(kTheta, 0) = -Jr_dt;
+    G.block<3, 3>(kV, 0) = dt * M_bg;
+    G.block<3, 3>(kV, 3) = dt * M_ba;
+    G.block<3, 3>(kBa, 6) = I3;
+    G.block<3, 3>(kBg, 9) = I3;
+    G.block<3, 3>(kEta, 0) = dt * E_bg;
+    G.block<3, 3>(kEta, 12) = -0.5 * dt * (R0 + R1) * R_b_o;
+
+    const double gyro_var = noise.gyro_noise_density * noise.gyro_noise_density / dt;
+    const double accel_var = noise.accel_noise_density * noise.accel_noise_density / dt;
+    const double ba_var = noise.accel_bias_random_walk * noise.accel_bias_random_walk * dt;
+    const double bg_var = noise.gyro_bias_random_walk * noise.gyro_bias_random_walk * dt;
+    q_diag.segment<3>(0).setConstant(gyro_var);
+    q_diag.segment<3>(3).setConstant(accel_var);
+    q_diag.segment<3>(6).setConstant(ba_var);
+    q_diag.segment<3>(9).setConstant(bg_var);
+    q_diag(12) = noise.wheel_speed_noise_density * noise.wheel_speed_noise_density / dt;
+    q_diag(13) = noise.lateral_velocity_noise_density * noise.lateral_velocity_noise_density / dt;
+    q_diag(14) = noise.vertical_velocity_noise_density * noise.vertical_velocity_noise_density / dt;
+
+    covariance_ = F * covariance_ * F.transpose() + G * q_diag.asDiagonal() * G.transpose();
+    jacobian_ = F * jacobian_;
+  }
+  covariance_ = 0.5 * (covariance_ + covariance_.transpose()).eval();
+}
+
+Matrix3d ImuWssPreintegration::correctedDeltaR(const Vector3d& gyro_bias) const {
+  return delta_R_ * so3::expMatrix(dR_dbg() * (gyro_bias - gyro_bias_lin_));
+}
+
+Vector3d ImuWssPreintegration::correctedDeltaV(const Vector3d& accel_bias,
+                                               const Vector3d& gyro_bias) const {
+  return delta_v_ + dv_dba() * (accel_bias - accel_bias_lin_) +
+         dv_dbg() * (gyro_bias - gyro_bias_lin_);
+}
+
+Vector3d ImuWssPreintegration::correctedDeltaP(const Vector3d& accel_bias,
+                                               const Vector3d& gyro_bias) const {
+  return delta_p_ + dp_dba() * (accel_bias - accel_bias_lin_) +
+         dp_dbg() * (gyro_bias - gyro_bias_lin_);
+}
+
+Vector3d ImuWssPreintegration::correctedEta(const Vector3d& gyro_bias) const {
+  return eta_ + deta_dbg() * (gyro_bias - gyro_bias_lin_);
+}
+
+NavState ImuWssPreintegration::predict(const NavState& state_i, const Vector3d& accel_bias,
+                                       const Vector3d& gyro_bias, const Vector3d& gravity_w) const {
+  const double T = deltaT();
+  NavState state_j;
+  state_j.R_w_b = state_i.R_w_b * correctedDeltaR(gyro_bias);
+  state_j.p_w_b = state_i.p_w_b + state_i.v_w * T + 0.5 * gravity_w * T * T +
+                  state_i.R_w_b * correctedDeltaP(accel_bias, gyro_bias);
+  state_j.v_w =
+      state_i.v_w + gravity_w * T + state_i.R_w_b * correctedDeltaV(accel_bias, gyro_bias);
+  return state_j;
+}
+
+// ---- Configuration ---------------------------------------------------------------------
+
+namespace {
+
+double positiveNumber(const YAML::Node& node, const std::string& key) {
+  double value = 0.0;
+  try {
+    value = node.as<double>();
+  } catch (const YAML::Exception&) {
+    throw std::invalid_argument(key + ": expected a positive number");
+  }
+  if (!(value > 0.0) || !std::isfinite(value)) {
+    throw std::invalid_argument(key + ": expected a positive number, got " + std::to_string(value));
+  }
+  return value;
+}
+
+bool boolean(const YAML::Node& node, const std::string& key) {
+  try {
+    return node.as<bool>();
+  } catch (const YAML::Exception&) {
+    throw std::invalid_argument(key + ": expected true or false");
+  }
+}
+
+void requireMap(const YAML::Node& node, const std::string& key,
+                const std::set<std::string>& accepted) {
+  if (!node.IsMap()) throw std::invalid_argument(key + ": expected a map");
+  for (const auto& entry : node) {
+    const std::string name = entry.first.as<std::string>();
+    if (accepted.count(name) == 0) {
+      std::string list;
+      for (const auto& a : accepted) list += (list.empty() ? "" : ", ") + a;
+      throw std::invalid_argument(key + ": unknown key '" + name + "'; accepted: " + list);
+    }
+  }
+}
+
+}  // namespace
+
+ImuWssConfig ImuWssConfig::fromYaml(const YAML::Node& node, const std::string& context) {
+  ImuWssConfig config;
+  if (!node || node.IsNull()) return config;
+  requireMap(node, context, {"enabled", "use_wss", "gravity", "noise", "repropagation_threshold"});
+  if (node["enabled"]) config.enabled = boolean(node["enabled"], context + ".enabled");
+  if (node["use_wss"]) config.use_wss = boolean(node["use_wss"], context + ".use_wss");
+  if (const YAML::Node gravity = node["gravity"]) {
+    const std::string key = context + ".gravity";
+    if (!gravity.IsSequence() || gravity.size() != 3) {
+      throw std::invalid_argument(key + ": expected a list of 3 numbers such as [0, 0, -9.81]");
+    }
+    try {
+      for (int k = 0; k < 3; ++k) config.gravity_w(k) = gravity[k].as<double>();
+    } catch (const YAML::Exception&) {
+      throw std::invalid_argument(key + ": expected a list of 3 numbers such as [0, 0, -9.81]");
+    }
+  }
+  if (const YAML::Node noise = node["noise"]) {
+    const std::string key = context + ".noise";
+    struct Entry {
+      const char* name;
+      double* target;
+    };
+    ImuWssNoise& n = config.noise;
+    const Entry entries[] = {
+        {"gyro_noise_density", &n.gyro_noise_density},
+        {"accel_noise_density", &n.accel_noise_density},
+        {"gyro_bias_random_walk", &n.gyro_bias_random_walk},
+        {"accel_bias_random_walk", &n.accel_bias_random_walk},
+        {"wheel_speed_noise_density", &n.wheel_speed_noise_density},
+        {"lateral_velocity_noise_density", &n.lateral_velocity_noise_density},
+        {"vertical_velocity_noise_density", &n.vertical_velocity_noise_density}};
+    std::set<std::string> accepted;
+    for (const auto& e : entries) accepted.insert(e.name);
+    requireMap(noise, key, accepted);
+    for (const auto& e : entries) {
+      if (noise[e.name]) *e.target = positiveNumber(noise[e.name], key + "." + e.name);
+    }
+  }
+  if (const YAML::Node threshold = node["repropagation_threshold"]) {
+    const std::string key = context + ".repropagation_threshold";
+    requireMap(threshold, key, {"accel_bias", "gyro_bias"});
+    if (threshold["accel_bias"]) {
+      config.repropagation_threshold.accel_bias =
+          positiveNumber(threshold["accel_bias"], key + ".accel_bias");
+    }
+    if (threshold["gyro_bias"]) {
+      config.repropagation_threshold.gyro_bias =
+          positiveNumber(threshold["gyro_bias"], key + ".gyro_bias");
+    }
+  }
+  return config;
+}
+
+ImuWssPreintegrationOptions ImuWssConfig::preintegrationOptions(
+    const WheelExtrinsics& wheel) const {
+  ImuWssPreintegrationOptions options;
+  options.use_wss = use_wss;
+  options.noise = noise;
+  options.wheel = wheel;
+  options.threshold = repropagation_threshold;
+  return options;
+}
+
+}  // namespace vipsodom::factors

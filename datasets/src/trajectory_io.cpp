@@ -1,0 +1,384 @@
+#include "vipsodom/datasets/trajectory_io.h"
+
+#include <unistd.h>
+
+#include <array>
+#include <atomic>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <string_view>
+#include <system_error>
+
+namespace vipsodom::datasets {
+
+namespace fs = std::filesystem;
+
+DatasetFormatError::DatasetFormatError(std::string file, int line, const std::string& problem)
+    : std::runtime_error(file + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " +
+                         problem),
+      file_(std::move(file)),
+      line_(line) {}
+
+namespace {
+
+// Quaternions in text files carry a few digits only (TUM ground truth has 4 decimals), so
+// they are normalised on reading; a norm this far from 1 means a wrong column layout.
+constexpr double kQuaternionNormTolerance = 1e-2;
+
+std::string_view trim(std::string_view s) {
+  const auto first = s.find_first_not_of(" \t\r\n");
+  if (first == std::string_view::npos) return {};
+  const auto last = s.find_last_not_of(" \t\r\n");
+  return s.substr(first, last - first + 1);
+}
+
+// Reads a file line by line, skipping blank and '#' lines, and keeps the position for errors.
+class LineReader {
+ public:
+  explicit LineReader(const std::string& path) : path_(path), in_(path) {
+    if (fs::is_directory(path)) throw DatasetFormatError(path, 0, "is a directory, not a file");
+    if (!in_) throw DatasetFormatError(path, 0, "cannot open file for reading");
+  }
+  // Next data line (trimmed); false at end of file.
+  bool next(std::string_view& line) {
+    while (std::getline(in_, buffer_)) {
+      ++line_number_;
+      line = trim(buffer_);
+      if (line.empty() || line.front() == '#') continue;
+      return true;
+    }
+    if (in_.bad()) fail("read error");
+    return false;
+  }
+  [[noreturn]] void fail(const std::string& problem) const {
+    throw DatasetFormatError(path_, line_number_, problem);
+  }
+  int lineNumber() const { return line_number_; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+  std::ifstream in_;
+  std::string buffer_;
+  int line_number_ = 0;
+};
+
+std::vector<std::string_view> splitWhitespace(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t pos = 0;
+  while (pos < line.size()) {
+    const auto start = line.find_first_not_of(" \t", pos);
+    if (start == std::string_view::npos) break;
+    auto end = line.find_first_of(" \t", start);
+    if (end == std::string_view::npos) end = line.size();
+    fields.push_back(line.substr(start, end - start));
+    pos = end;
+  }
+  return fields;
+}
+
+std::vector<std::string_view> splitCommas(std::string_view line) {
+  std::vector<std::string_view> fields;
+  std::size_t pos = 0;
+  while (true) {
+    const auto end = line.find(',', pos);
+    fields.push_back(trim(line.substr(pos, end == std::string_view::npos ? end : end - pos)));
+    if (end == std::string_view::npos) break;
+    pos = end + 1;
+  }
+  return fields;
+}
+
+double parseDouble(const LineReader& reader, std::string_view field, int column) {
+  if (!field.empty() && field.front() == '+') field.remove_prefix(1);
+  double value = 0.0;
+  const auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
+  if (ec != std::errc() || ptr != field.data() + field.size() || field.empty()) {
+    reader.fail("column " + std::to_string(column) + ": '" + std::string(field) +
+                "' is not a number");
+  }
+  if (!std::isfinite(value)) {
+    reader.fail("column " + std::to_string(column) + ": value '" + std::string(field) +
+                "' is not finite");
+  }
+  return value;
+}
+
+std::int64_t parseNanoseconds(const LineReader& reader, std::string_view field) {
+  std::int64_t value = 0;
+  const auto [ptr, ec] = std::from_chars(field.data(), field.data() + field.size(), value);
+  if (ec != std::errc() || ptr != field.data() + field.size() || field.empty()) {
+    reader.fail("column 1: '" + std::string(field) +
+                "' is not an integer timestamp in nanoseconds");
+  }
+  return value;
+}
+
+Eigen::Vector3d parseVector3(const LineReader& reader, const std::vector<std::string_view>& fields,
+                             std::size_t first) {
+  return {parseDouble(reader, fields[first], static_cast<int>(first) + 1),
+          parseDouble(reader, fields[first + 1], static_cast<int>(first) + 2),
+          parseDouble(reader, fields[first + 2], static_cast<int>(first) + 3)};
+}
+
+Eigen::Quaterniond checkedUnitQuaternion(const LineReader& reader, double w, double x, double y,
+                                         double z) {
+  Eigen::Quaterniond q(w, x, y, z);
+  const double norm = q.norm();
+  if (std::abs(norm - 1.0) > kQuaternionNormTolerance) {
+    std::ostringstream msg;
+    msg << "quaternion has norm " << norm << ", expected 1 (wrong column order?)";
+    reader.fail(msg.str());
+  }
+  q.coeffs() /= norm;
+  return q;
+}
+
+void requireFieldCount(const LineReader& reader, std::size_t actual, std::size_t expected,
+                       const std::string& layout) {
+  if (actual != expected) {
+    reader.fail("expected " + std::to_string(expected) + " fields (" + layout + "), found " +
+                std::to_string(actual));
+  }
+}
+
+// Enforces strictly increasing stamps; remembers the line of the previous one for the message.
+class MonotonicityCheck {
+ public:
+  void check(const LineReader& reader, double t) {
+    if (has_previous_ && !(t > previous_t_)) {
+      std::ostringstream msg;
+      msg.precision(std::numeric_limits<double>::max_digits10);
+      msg << "timestamp " << t << " does not increase (previous row, line " << previous_line_
+          << ", has " << previous_t_ << "); timestamps must be strictly increasing";
+      reader.fail(msg.str());
+    }
+    has_previous_ = true;
+    previous_t_ = t;
+    previous_line_ = reader.lineNumber();
+  }
+
+ private:
+  bool has_previous_ = false;
+  double previous_t_ = 0.0;
+  int previous_line_ = 0;
+};
+
+void appendShortest(std::string& out, double value) {
+  std::array<char, 32> buffer{};
+  const auto [ptr, ec] = std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+  if (ec != std::errc()) throw std::runtime_error("cannot format number");
+  out.append(buffer.data(), ptr);
+}
+
+constexpr const char* kTumLayout = "timestamp tx ty tz qx qy qz qw";
+constexpr const char* kEurocGtLayout =
+    "t_ns, px, py, pz, qw, qx, qy, qz[, vx, vy, vz, bgx, bgy, bgz, bax, bay, baz]";
+constexpr const char* kEurocImuLayout = "t_ns, wx, wy, wz, ax, ay, az";
+
+}  // namespace
+
+double nanosecondsToSeconds(std::int64_t t_ns) {
+  const std::int64_t whole = t_ns / 1000000000;
+  const std::int64_t rest = t_ns % 1000000000;
+  return static_cast<double>(whole) + static_cast<double>(rest) * 1e-9;
+}
+
+Trajectory readTumTrajectory(const std::string& path) {
+  LineReader reader(path);
+  MonotonicityCheck monotonic;
+  Trajectory trajectory;
+  std::string_view line;
+  while (reader.next(line)) {
+    const auto fields = splitWhitespace(line);
+    if (fields.size() != 8 && line.find(',') != std::string_view::npos) {
+      reader.fail(std::string("expected whitespace-separated TUM fields (") + kTumLayout +
+                  "), found commas (EuRoC csv?)");
+    }
+    requireFieldCount(reader, fields.size(), 8, kTumLayout);
+    StampedPose pose;
+    pose.t = parseDouble(reader, fields[0], 1);
+    pose.p = parseVector3(reader, fields, 1);
+    const double qx = parseDouble(reader, fields[4], 5);
+    const double qy = parseDouble(reader, fields[5], 6);
+    const double qz = parseDouble(reader, fields[6], 7);
+    const double qw = parseDouble(reader, fields[7], 8);
+    pose.q = checkedUnitQuaternion(reader, qw, qx, qy, qz);
+    monotonic.check(reader, pose.t);
+    trajectory.push_back(pose);
+  }
+  return trajectory;
+}
+
+void writeTumTrajectory(const std::string& path, const Trajectory& trajectory,
+                        const std::string& header) {
+  std::string out;
+  out.reserve(trajectory.size() * 120 + header.size() + 64);
+  if (!header.empty()) {
+    std::istringstream lines(header);
+    std::string header_line;
+    while (std::getline(lines, header_line)) out += "# " + header_line + "\n";
+  }
+  out += "# ";
+  out += kTumLayout;
+  out += "\n";
+  for (const auto& pose : trajectory) {
+    const double values[8] = {pose.t,     pose.p.x(), pose.p.y(), pose.p.z(),
+                              pose.q.x(), pose.q.y(), pose.q.z(), pose.q.w()};
+    for (int i = 0; i < 8; ++i) {
+      if (i > 0) out += ' ';
+      appendShortest(out, values[i]);
+    }
+    out += '\n';
+  }
+  writeTextFileAtomically(path, out);
+}
+
+std::vector<EurocGroundTruthSample> readEurocGroundTruth(const std::string& path) {
+  LineReader reader(path);
+  MonotonicityCheck monotonic;
+  std::vector<EurocGroundTruthSample> samples;
+  std::string_view line;
+  while (reader.next(line)) {
+    const auto fields = splitCommas(line);
+    if (fields.size() != 8 && fields.size() != 17) {
+      reader.fail(std::string("expected 17 (or 8) comma-separated fields (") + kEurocGtLayout +
+                  "), found " + std::to_string(fields.size()));
+    }
+    EurocGroundTruthSample sample;
+    sample.t_ns = parseNanoseconds(reader, fields[0]);
+    sample.t = nanosecondsToSeconds(sample.t_ns);
+    sample.p = parseVector3(reader, fields, 1);
+    const double qw = parseDouble(reader, fields[4], 5);
+    const double qx = parseDouble(reader, fields[5], 6);
+    const double qy = parseDouble(reader, fields[6], 7);
+    const double qz = parseDouble(reader, fields[7], 8);
+    sample.q = checkedUnitQuaternion(reader, qw, qx, qy, qz);
+    if (fields.size() == 17) {
+      sample.v = parseVector3(reader, fields, 8);
+      sample.gyro_bias = parseVector3(reader, fields, 11);
+      sample.accel_bias = parseVector3(reader, fields, 14);
+    }
+    monotonic.check(reader, static_cast<double>(sample.t_ns));
+    samples.push_back(sample);
+  }
+  return samples;
+}
+
+std::vector<ImuSample> readEurocImu(const std::string& path) {
+  LineReader reader(path);
+  MonotonicityCheck monotonic;
+  std::vector<ImuSample> samples;
+  std::string_view line;
+  while (reader.next(line)) {
+    const auto fields = splitCommas(line);
+    requireFieldCount(reader, fields.size(), 7, kEurocImuLayout);
+    const std::int64_t t_ns = parseNanoseconds(reader, fields[0]);
+    ImuSample sample;
+    sample.t = nanosecondsToSeconds(t_ns);
+    sample.gyro = parseVector3(reader, fields, 1);
+    sample.accel = parseVector3(reader, fields, 4);
+    monotonic.check(reader, static_cast<double>(t_ns));
+    samples.push_back(sample);
+  }
+  return samples;
+}
+
+std::vector<EurocImageEntry> readEurocImageIndex(const std::string& path) {
+  LineReader reader(path);
+  MonotonicityCheck monotonic;
+  std::vector<EurocImageEntry> entries;
+  std::string_view line;
+  while (reader.next(line)) {
+    const auto fields = splitCommas(line);
+    requireFieldCount(reader, fields.size(), 2, "t_ns, filename");
+    EurocImageEntry entry;
+    entry.t_ns = parseNanoseconds(reader, fields[0]);
+    entry.t = nanosecondsToSeconds(entry.t_ns);
+    if (fields[1].empty()) reader.fail("column 2: empty image filename");
+    entry.filename = std::string(fields[1]);
+    monotonic.check(reader, static_cast<double>(entry.t_ns));
+    entries.push_back(std::move(entry));
+  }
+  return entries;
+}
+
+Trajectory toTrajectory(const std::vector<EurocGroundTruthSample>& ground_truth) {
+  Trajectory trajectory;
+  trajectory.reserve(ground_truth.size());
+  for (const auto& sample : ground_truth) trajectory.push_back({sample.t, sample.p, sample.q});
+  return trajectory;
+}
+
+std::string findEurocGroundTruthFile(const std::string& path) {
+  if (!fs::is_directory(path)) return path;
+  const fs::path root(path);
+  for (const fs::path& candidate :
+       {root / "state_groundtruth_estimate0" / "data.csv", root / "gt0" / "data.csv",
+        root / "mav0" / "state_groundtruth_estimate0" / "data.csv",
+        root / "mav0" / "gt0" / "data.csv"}) {
+    if (fs::is_regular_file(candidate)) return candidate.string();
+  }
+  throw DatasetFormatError(path, 0,
+                           "directory holds no EuRoC ground truth "
+                           "(state_groundtruth_estimate0/data.csv or gt0/data.csv, also "
+                           "under mav0/)");
+}
+
+TrajectoryFileFormat detectTrajectoryFormat(const std::string& path) {
+  if (fs::is_directory(path)) return TrajectoryFileFormat::kEurocCsv;
+  const std::string extension = fs::path(path).extension().string();
+  if (extension == ".csv") return TrajectoryFileFormat::kEurocCsv;
+  if (extension == ".txt" || extension == ".tum") return TrajectoryFileFormat::kTum;
+  LineReader reader(path);
+  std::string_view line;
+  if (!reader.next(line)) return TrajectoryFileFormat::kTum;  // empty: either works
+  return line.find(',') != std::string_view::npos ? TrajectoryFileFormat::kEurocCsv
+                                                  : TrajectoryFileFormat::kTum;
+}
+
+Trajectory readTrajectory(const std::string& path) {
+  if (detectTrajectoryFormat(path) == TrajectoryFileFormat::kEurocCsv) {
+    return toTrajectory(readEurocGroundTruth(findEurocGroundTruthFile(path)));
+  }
+  return readTumTrajectory(path);
+}
+
+void writeTextFileAtomically(const std::string& path, const std::string& content) {
+  const fs::path target(path);
+  const fs::path directory = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  if (!fs::is_directory(directory)) {
+    throw std::runtime_error(path + ": directory '" + directory.string() + "' does not exist");
+  }
+  // Same directory as the target so that rename() is atomic (same file system).
+  // pid + per-process counter: concurrent writers (processes or threads) never share a file.
+  static std::atomic<unsigned> write_counter{0};
+  const fs::path temporary =
+      directory / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
+                   std::to_string(write_counter++));
+  {
+    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error(temporary.string() + ": cannot open for writing");
+    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    out.flush();
+    if (!out) {
+      out.close();
+      std::error_code ignored;
+      fs::remove(temporary, ignored);
+      throw std::runtime_error(temporary.string() + ": write failed (disk full?)");
+    }
+  }
+  std::error_code ec;
+  fs::rename(temporary, target, ec);
+  if (ec) {
+    std::error_code ignored;
+    fs::remove(temporary, ignored);
+    throw std::runtime_error(path + ": cannot replace with the written file: " + ec.message());
+  }
+}
+
+}  // namespace vipsodom::datasets

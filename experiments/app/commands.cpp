@@ -5,10 +5,12 @@
 namespace vipsodom::cli {
 
 CliCommand makeSelfcheckCommand();
+CliCommand makeEvalCommand();
 
 const std::vector<CliCommand>& allCommands() {
   static const std::vector<CliCommand> commands = {
       makeSelfcheckCommand(),
+      makeEvalCommand(),
   };
   return commands;
 }

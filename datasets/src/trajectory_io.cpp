@@ -134,7 +134,8 @@ Eigen::Quaterniond checkedUnitQuaternion(const LineReader& reader, double w, dou
     msg << "quaternion has norm " << norm << ", expected 1 (wrong column order?)";
     reader.fail(msg.str());
   }
-  q.coeffs() /= norm;
+  // Leave (numerically) unit input untouched so that write → read round trips are exact.
+  if (std::abs(norm - 1.0) > 1e-12) q.coeffs() /= norm;
   return q;
 }
 
@@ -147,9 +148,12 @@ void requireFieldCount(const LineReader& reader, std::size_t actual, std::size_t
 }
 
 // Enforces strictly increasing stamps; remembers the line of the previous one for the message.
+// T is double (seconds, TUM) or std::int64_t (nanoseconds, EuRoC) so messages show the file's
+// own numbers.
+template <typename T>
 class MonotonicityCheck {
  public:
-  void check(const LineReader& reader, double t) {
+  void check(const LineReader& reader, T t) {
     if (has_previous_ && !(t > previous_t_)) {
       std::ostringstream msg;
       msg.precision(std::numeric_limits<double>::max_digits10);
@@ -164,7 +168,7 @@ class MonotonicityCheck {
 
  private:
   bool has_previous_ = false;
-  double previous_t_ = 0.0;
+  T previous_t_{};
   int previous_line_ = 0;
 };
 
@@ -190,7 +194,7 @@ double nanosecondsToSeconds(std::int64_t t_ns) {
 
 Trajectory readTumTrajectory(const std::string& path) {
   LineReader reader(path);
-  MonotonicityCheck monotonic;
+  MonotonicityCheck<double> monotonic;
   Trajectory trajectory;
   std::string_view line;
   while (reader.next(line)) {
@@ -240,7 +244,7 @@ void writeTumTrajectory(const std::string& path, const Trajectory& trajectory,
 
 std::vector<EurocGroundTruthSample> readEurocGroundTruth(const std::string& path) {
   LineReader reader(path);
-  MonotonicityCheck monotonic;
+  MonotonicityCheck<std::int64_t> monotonic;
   std::vector<EurocGroundTruthSample> samples;
   std::string_view line;
   while (reader.next(line)) {
@@ -263,7 +267,7 @@ std::vector<EurocGroundTruthSample> readEurocGroundTruth(const std::string& path
       sample.gyro_bias = parseVector3(reader, fields, 11);
       sample.accel_bias = parseVector3(reader, fields, 14);
     }
-    monotonic.check(reader, static_cast<double>(sample.t_ns));
+    monotonic.check(reader, sample.t_ns);
     samples.push_back(sample);
   }
   return samples;
@@ -271,7 +275,7 @@ std::vector<EurocGroundTruthSample> readEurocGroundTruth(const std::string& path
 
 std::vector<ImuSample> readEurocImu(const std::string& path) {
   LineReader reader(path);
-  MonotonicityCheck monotonic;
+  MonotonicityCheck<std::int64_t> monotonic;
   std::vector<ImuSample> samples;
   std::string_view line;
   while (reader.next(line)) {
@@ -282,7 +286,7 @@ std::vector<ImuSample> readEurocImu(const std::string& path) {
     sample.t = nanosecondsToSeconds(t_ns);
     sample.gyro = parseVector3(reader, fields, 1);
     sample.accel = parseVector3(reader, fields, 4);
-    monotonic.check(reader, static_cast<double>(t_ns));
+    monotonic.check(reader, t_ns);
     samples.push_back(sample);
   }
   return samples;
@@ -290,7 +294,7 @@ std::vector<ImuSample> readEurocImu(const std::string& path) {
 
 std::vector<EurocImageEntry> readEurocImageIndex(const std::string& path) {
   LineReader reader(path);
-  MonotonicityCheck monotonic;
+  MonotonicityCheck<std::int64_t> monotonic;
   std::vector<EurocImageEntry> entries;
   std::string_view line;
   while (reader.next(line)) {
@@ -301,7 +305,7 @@ std::vector<EurocImageEntry> readEurocImageIndex(const std::string& path) {
     entry.t = nanosecondsToSeconds(entry.t_ns);
     if (fields[1].empty()) reader.fail("column 2: empty image filename");
     entry.filename = std::string(fields[1]);
-    monotonic.check(reader, static_cast<double>(entry.t_ns));
+    monotonic.check(reader, entry.t_ns);
     entries.push_back(std::move(entry));
   }
   return entries;

@@ -1,7 +1,6 @@
 // `vipsodom eval GT EST`: evo-compatible trajectory evaluation (association by timestamp,
 // alignment, translation/rotation APE and optional RPE), printed like evo_ape/evo_rpe and
 // optionally written as JSON.
-#include <cstdio>
 #include <iostream>
 #include <sstream>
 
@@ -13,23 +12,6 @@ namespace po = boost::program_options;
 
 namespace vipsodom::cli {
 namespace {
-
-std::string jsonString(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += c;
-    } else if (static_cast<unsigned char>(c) < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-      out += buffer;
-    } else {
-      out += c;
-    }
-  }
-  return out + "\"";
-}
 
 int runEval(const std::vector<std::string>& args) {
   po::options_description options("eval options");
@@ -72,10 +54,9 @@ int runEval(const std::vector<std::string>& args) {
   std::cout << experiments::formatReport(result);
 
   if (!json_path.empty()) {
-    std::string json = experiments::toJson(result);
     // Name the inputs so a metrics file can be traced back to its trajectories.
-    json.insert(2, "  \"gt_file\": " + jsonString(gt_path) +
-                       ",\n  \"est_file\": " + jsonString(est_path) + ",\n");
+    const std::string json =
+        experiments::toJson(result, {{"gt_file", gt_path}, {"est_file", est_path}});
     datasets::writeTextFileAtomically(json_path, json);
     std::cout << "\nwrote " << json_path << "\n";
   }

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <cstdio>
 #include <iomanip>
 #include <numeric>
 #include <sstream>
@@ -69,6 +70,23 @@ std::string number(double value) {
   char buffer[32];
   const auto [ptr, ec] = std::to_chars(buffer, buffer + sizeof(buffer), value);
   return ec == std::errc() ? std::string(buffer, ptr) : "null";
+}
+
+std::string jsonString(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += c;
+    } else if (static_cast<unsigned char>(c) < 0x20) {
+      char buffer[8];
+      std::snprintf(buffer, sizeof(buffer), "\\u%04x", static_cast<unsigned>(c));
+      out += buffer;
+    } else {
+      out += c;
+    }
+  }
+  return out + "\"";
 }
 
 std::string statisticsJson(const ErrorStatistics& s) {
@@ -387,10 +405,15 @@ std::string formatReport(const EvaluationResult& result) {
   return out.str();
 }
 
-std::string toJson(const EvaluationResult& result) {
+std::string toJson(const EvaluationResult& result,
+                   const std::vector<std::pair<std::string, std::string>>& labels) {
   std::ostringstream out;
   const auto& o = result.options;
-  out << "{\n  \"alignment\": \"" << toString(o.alignment) << "\",\n"
+  out << "{\n";
+  for (const auto& [key, value] : labels) {
+    out << "  " << jsonString(key) << ": " << jsonString(value) << ",\n";
+  }
+  out << "  \"alignment\": \"" << toString(o.alignment) << "\",\n"
       << "  \"max_dt\": " << number(o.max_dt) << ",\n"
       << "  \"est_time_offset\": " << number(o.est_time_offset) << ",\n"
       << "  \"gt_poses\": " << result.gt_poses << ",\n"

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "common/factor_testing.h"
+#include "vipsodom/datasets/euroc.h"
 #include "vipsodom/datasets/trajectory_io.h"
 
 namespace vipsodom::datasets {
@@ -113,6 +114,42 @@ TEST_F(TrajectoryIoTest, ReadsEurocImu) {
   EXPECT_NEAR((imu.back().t - imu.front().t) / (imu.size() - 1), 0.005, 1e-6);
 }
 
+TEST_F(TrajectoryIoTest, ReadsEurocSequenceFolders) {
+  VIPSODOM_REQUIRE_SHARED_DATA(dir, "euroc-v102-imu-gt");
+  const EurocSequence sequence = readEurocSequence(dir);
+  EXPECT_EQ(sequence.imu.size(), 7999u);
+  EXPECT_EQ(sequence.ground_truth.size(), 3340u);
+  EXPECT_TRUE(sequence.cameras.empty());
+  // The IMU (40 s) starts 1 s before the ground truth (83 s): 39 s of overlap, the 39
+  // one-second preintegration windows of ../shared/data/README.md.
+  EXPECT_NEAR(sequence.ground_truth.front().t - sequence.imu.front().t, 1.01, 1e-6);
+  EXPECT_NEAR(sequence.ground_truth.back().t - sequence.ground_truth.front().t, 83.475, 1e-6);
+  EXPECT_NEAR(sequence.imu.back().t - sequence.ground_truth.front().t, 38.98, 1e-6);
+}
+
+TEST_F(TrajectoryIoTest, ReadsAFullEurocLayoutWithCameras) {
+  fs::create_directories(dir_ / "seq" / "mav0" / "imu0");
+  fs::create_directories(dir_ / "seq" / "mav0" / "cam0" / "data");
+  fs::create_directories(dir_ / "seq" / "mav0" / "cam1");
+  fs::create_directories(dir_ / "seq" / "mav0" / "state_groundtruth_estimate0");
+  writeFile("seq/mav0/imu0/data.csv", "#t,w,a\n1000,0,0,0,0,0,9.81\n2000,0,0,0,0,0,9.81\n");
+  writeFile("seq/mav0/cam0/data.csv", "#t,f\n1500,1500.png\n");
+  writeFile("seq/mav0/cam1/data.csv", "#t,f\n1500,1500.png\n2500,2500.png\n");
+  writeFile("seq/mav0/state_groundtruth_estimate0/data.csv", "1200,1,2,3,1,0,0,0\n");
+  const EurocSequence sequence = readEurocSequence((dir_ / "seq").string());
+  EXPECT_EQ(sequence.imu.size(), 2u);
+  ASSERT_EQ(sequence.ground_truth.size(), 1u);
+  EXPECT_EQ(sequence.ground_truth[0].t_ns, 1200);
+  ASSERT_EQ(sequence.cameras.size(), 2u);
+  EXPECT_EQ(sequence.cameras[0].name, "cam0");
+  EXPECT_EQ(sequence.cameras[0].image_dir,
+            (fs::absolute(dir_ / "seq" / "mav0" / "cam0" / "data")).string());
+  EXPECT_EQ(sequence.cameras[1].images.size(), 2u);
+  EXPECT_EQ(findEurocGroundTruthFile((dir_ / "seq").string()),
+            (dir_ / "seq" / "mav0" / "state_groundtruth_estimate0" / "data.csv").string());
+  EXPECT_THROW(readEurocSequence(dir_.string()), DatasetFormatError);
+}
+
 // --- Round trip ---------------------------------------------------------------------------
 
 TEST_F(TrajectoryIoTest, TumWriteReadRoundTripIsExact) {
@@ -136,8 +173,7 @@ TEST_F(TrajectoryIoTest, TumWriteReadRoundTripIsExact) {
   for (std::size_t i = 0; i < back.size(); ++i) {
     EXPECT_EQ(back[i].t, trajectory[i].t) << i;
     EXPECT_EQ(back[i].p, trajectory[i].p) << i;
-    // Unit quaternions written with round-trip digits re-normalise to within an ulp.
-    EXPECT_NEAR((back[i].q.coeffs() - trajectory[i].q.coeffs()).norm(), 0.0, 1e-15) << i;
+    EXPECT_EQ(back[i].q.coeffs(), trajectory[i].q.coeffs()) << i;
   }
   // Only the target file remains: the temporary was renamed, not left behind.
   int files = 0;
@@ -230,7 +266,10 @@ TEST_F(TrajectoryIoTest, EurocReportsFileAndLineOfMalformedRows) {
 
   e = expectFormatError(read_gt, header + "2000,1,2,3,1,0,0,0\n1000,1,2,3,1,0,0,0\n", "gt.csv");
   EXPECT_EQ(e.line(), 3);
-  EXPECT_NE(std::string(e.what()).find("strictly increasing"), std::string::npos) << e.what();
+  EXPECT_NE(std::string(e.what()).find("timestamp 1000 does not increase (previous row, line 2, "
+                                       "has 2000); timestamps must be strictly increasing"),
+            std::string::npos)
+      << e.what();
 
   e = expectFormatError(read_imu, "#t,w,a\n1000,0,0,0,0,0,9.81\n2000,0,0,0,0,0\n", "imu.csv");
   EXPECT_EQ(e.line(), 3);

@@ -337,7 +337,8 @@ TEST(EvaluationReport, JsonAndTextCarryAllStatistics) {
   options.rpe_delta = 1.0;
   const EvaluationResult result = evaluateTrajectory(gt, est, options);
   ASSERT_TRUE(result.rpe.has_value());
-  const std::string json = toJson(result);
+  const std::string json = toJson(result, {{"gt_file", "dir/a \"quoted\"\\name.txt"}});
+  EXPECT_EQ(json.find("{\n  \"gt_file\": \"dir/a \\\"quoted\\\"\\\\name.txt\",\n"), 0u) << json;
   for (const char* key :
        {"\"alignment\": \"posyaw\"", "\"associated_poses\": 400", "\"ate_translation\"", "\"rmse\"",
         "\"median\"", "\"std\"", "\"rpe\"", "\"T_gt_est\""}) {

@@ -132,7 +132,9 @@ RelativePoseError computeRelativePoseError(const Trajectory& gt, const Trajector
 
 // Human-readable report, statistics printed together as evo does.
 std::string formatReport(const EvaluationResult& result);
-// JSON object with the options, counts, alignment and all statistics.
-std::string toJson(const EvaluationResult& result);
+// JSON object with the options, counts, alignment and all statistics. `labels` are extra
+// string fields written first (e.g. {"gt_file", path}), JSON-escaped.
+std::string toJson(const EvaluationResult& result,
+                   const std::vector<std::pair<std::string, std::string>>& labels = {});
 
 }  // namespace vipsodom::experiments

@@ -1,0 +1,105 @@
+// The in-memory dataset (ARCHITECTURE.md §7): what the dataset reader returns and what the
+// simulator produces directly, so that a benchmark can run without a disk round trip.
+//
+// Directory layout written by writeDataset() / read by readDataset() (dataset_io.h):
+//   calib.yaml        cameras (CameraRig schema: model, intrinsics, T_b_c), imu noise, wheel
+//                     lever arm and noise, bev geometry, sensor rates, provenance
+//   imu.csv           t, gx, gy, gz, ax, ay, az           (s, rad/s, m/s², body frame)
+//   wheel.csv         t, speed                            (s, m/s, signed, measured wheel)
+//   groundtruth.tum   t tx ty tz qx qy qz qw              (T_w_b, optional)
+//   camera_frames.csv t                                   (every camera frame, also empty ones)
+//   features.csv      t, camera, feature_id, u, v         (pre-tracked features, pixels)
+//   bev_frames.csv    t                                   (every BEV frame)
+//   slots.csv         t, slot_id, type, occupancy, u0, v0, u1, v1, u2, v2, u3, v3, visible
+//                     (per BEV frame: slots in BEV pixels, entrance pair first; slot_id is the
+//                     world slot for ground truth, -1 for anonymous detections; visible is a
+//                     4-character mask such as 1101, one per corner)
+//   slots_gt.csv      id, type, occupancy, x0, y0, x1, y1, x2, y2, x3, y3   (world frame)
+//   bev/NNNNNN.png    optional BEV images, numbered as bev_frames.csv rows
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "vipsodom/datasets/measurements.h"
+#include "vipsodom/datasets/trajectory_io.h"
+#include "vipsodom/perception/bev_geometry.h"
+#include "vipsodom/perception/camera_rig.h"
+#include "vipsodom/perception/parking_slot.h"
+
+namespace vipsodom::datasets {
+
+struct FeatureObservation {
+  double t = 0.0;
+  int camera = 0;  // index into DatasetCalib::rig
+  std::int64_t feature_id = 0;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+};
+
+// One slot in one BEV frame.
+struct BevSlotObservation {
+  double t = 0.0;
+  int slot_id = -1;  // world slot id (ground truth) or -1
+  perception::SlotDetection slot;
+};
+
+// A slot of the world map (ground truth), corners in the world frame, entrance pair first.
+struct WorldSlotTruth {
+  int id = 0;
+  perception::SlotType type = perception::SlotType::kPerpendicular;
+  perception::SlotOccupancy occupancy = perception::SlotOccupancy::kVacant;
+  std::array<Eigen::Vector2d, 4> corners;
+};
+
+// Continuous-time IMU noise (Kalibr/VINS convention).
+struct ImuNoise {
+  double gyro_noise_density = 0.0;   // rad/s/√Hz
+  double accel_noise_density = 0.0;  // m/s²/√Hz
+  double gyro_random_walk = 0.0;     // rad/s²/√Hz
+  double accel_random_walk = 0.0;    // m/s³/√Hz
+};
+
+struct WheelCalib {
+  Eigen::Vector3d p_b_o = Eigen::Vector3d::Zero();  // wheel contact point in the body frame
+  double speed_noise_sigma = 0.0;                   // m/s per sample
+  double resolution = 0.0;                          // m/s (CAN signal LSB)
+  double min_speed = 0.0;                           // below this the sensor reports 0
+};
+
+struct DatasetCalib {
+  perception::CameraRig rig;  // T_b_c in the body (IMU) frame
+  ImuNoise imu;
+  double imu_rate_hz = 100.0;
+  WheelCalib wheel;
+  double wheel_rate_hz = 100.0;
+  double camera_rate_hz = 20.0;
+  double bev_rate_hz = 10.0;
+  perception::BevGeometryConfig bev;
+  double gravity = 9.81;
+  // Free-form provenance (source of every noise figure, simulator seed, ...), kept as text.
+  std::map<std::string, std::string> notes;
+};
+
+struct Dataset {
+  std::string name;
+  DatasetCalib calib;
+  std::vector<ImuSample> imu;
+  std::vector<WheelSample> wheel;
+  Trajectory groundtruth;  // may be empty
+  std::vector<double> camera_frame_times;
+  std::vector<FeatureObservation> features;  // sorted by t, then camera, then feature_id
+  std::vector<double> bev_frame_times;
+  std::vector<BevSlotObservation> bev_slots;  // sorted by t
+  std::vector<WorldSlotTruth> world_slots;    // may be empty
+  // In-process sources can render the BEV image of frame i on demand (empty function when
+  // the dataset has no images). A read dataset loads bev/NNNNNN.png through it.
+  std::function<cv::Mat(std::size_t bev_frame)> bev_image;
+};
+
+}  // namespace vipsodom::datasets

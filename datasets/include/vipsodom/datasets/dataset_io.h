@@ -1,0 +1,28 @@
+// Reader and writer of the dataset directory format (see dataset_format.h for the layout).
+// Numbers are written in shortest round-trip form, so write → read gives identical doubles.
+// The reader throws DatasetFormatError ("<file>:<line>: <problem>") on a malformed row, a
+// non-finite value, an unknown calib key, or timestamps that go backwards (imu, wheel,
+// ground truth and frame indices must strictly increase; features and slots must not
+// decrease).
+#pragma once
+
+#include <string>
+
+#include "vipsodom/datasets/dataset_format.h"
+
+namespace vipsodom::datasets {
+
+struct DatasetWriteOptions {
+  bool write_bev_images = false;  // uses Dataset::bev_image for every BEV frame
+};
+
+// Creates `directory` (and parents) if needed and writes every file of the format.
+void writeDataset(const std::string& directory, const Dataset& dataset,
+                  const DatasetWriteOptions& options = {});
+Dataset readDataset(const std::string& directory);
+
+// Individual files, for tools and tests.
+void writeCalibYaml(const std::string& path, const DatasetCalib& calib);
+DatasetCalib readCalibYaml(const std::string& path);
+
+}  // namespace vipsodom::datasets

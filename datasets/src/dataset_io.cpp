@@ -1,0 +1,484 @@
+#include "vipsodom/datasets/dataset_io.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <set>
+#include <sstream>
+
+namespace vipsodom::datasets {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// Shortest representation that reads back to the same double.
+void appendNumber(std::string* out, double value) {
+  char buffer[32];
+  const auto result = std::to_chars(buffer, buffer + sizeof(buffer), value);
+  out->append(buffer, result.ptr);
+}
+
+void appendRow(std::string* out, std::initializer_list<double> values) {
+  bool first = true;
+  for (double v : values) {
+    if (!first) out->push_back(',');
+    appendNumber(out, v);
+    first = false;
+  }
+  out->push_back('\n');
+}
+
+std::string cornerMask(const std::array<bool, 4>& visible) {
+  std::string mask;
+  for (bool v : visible) mask += v ? '1' : '0';
+  return mask;
+}
+
+// ---- csv reading --------------------------------------------------------------------------
+
+struct CsvRow {
+  int line = 0;
+  std::vector<std::string> fields;
+};
+
+std::vector<CsvRow> readCsv(const std::string& path, size_t expected_fields) {
+  std::ifstream in(path);
+  if (!in) throw DatasetFormatError(path, 0, "cannot open file");
+  std::vector<CsvRow> rows;
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    const size_t first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#') continue;
+    CsvRow row;
+    row.line = number;
+    std::stringstream ss(line);
+    std::string field;
+    while (std::getline(ss, field, ',')) {
+      const size_t b = field.find_first_not_of(" \t");
+      const size_t e = field.find_last_not_of(" \t");
+      row.fields.push_back(b == std::string::npos ? "" : field.substr(b, e - b + 1));
+    }
+    if (!line.empty() && line.back() == ',') row.fields.push_back("");
+    if (row.fields.size() != expected_fields) {
+      throw DatasetFormatError(path, number,
+                               "expected " + std::to_string(expected_fields) + " fields, got " +
+                                   std::to_string(row.fields.size()));
+    }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+double toDouble(const std::string& path, const CsvRow& row, size_t i, const char* name) {
+  const std::string& text = row.fields[i];
+  double value = 0.0;
+  const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size() ||
+      !std::isfinite(value)) {
+    throw DatasetFormatError(
+        path, row.line,
+        std::string("field '") + name + "': expected a finite number, got '" + text + "'");
+  }
+  return value;
+}
+
+long long toInteger(const std::string& path, const CsvRow& row, size_t i, const char* name) {
+  const std::string& text = row.fields[i];
+  long long value = 0;
+  const auto result = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || result.ec != std::errc() || result.ptr != text.data() + text.size())
+    throw DatasetFormatError(
+        path, row.line,
+        std::string("field '") + name + "': expected an integer, got '" + text + "'");
+  return value;
+}
+
+// Strictly increasing (or non-decreasing) timestamps.
+void checkTime(const std::string& path, int line, double previous, double t, bool strict) {
+  if (strict ? !(t > previous) : (t < previous)) {
+    std::ostringstream msg;
+    msg.precision(17);
+    msg << "timestamp " << t << " is " << (t == previous ? "equal to" : "before")
+        << " the previous one (" << previous << "); timestamps must "
+        << (strict ? "strictly increase" : "not decrease");
+    throw DatasetFormatError(path, line, msg.str());
+  }
+}
+
+std::vector<double> readTimes(const std::string& path) {
+  std::vector<double> times;
+  double previous = -INFINITY;
+  for (const CsvRow& row : readCsv(path, 1)) {
+    const double t = toDouble(path, row, 0, "t");
+    checkTime(path, row.line, previous, t, true);
+    previous = t;
+    times.push_back(t);
+  }
+  return times;
+}
+
+void writeTimes(const std::string& path, const std::vector<double>& times) {
+  std::string out = "# t\n";
+  for (double t : times) appendRow(&out, {t});
+  writeTextFileAtomically(path, out);
+}
+
+// ---- yaml helpers -------------------------------------------------------------------------
+
+void checkKeys(const YAML::Node& node, const std::set<std::string>& allowed,
+               const std::string& path, const std::string& section) {
+  if (!node.IsMap()) throw DatasetFormatError(path, 0, section + ": expected a map");
+  for (const auto& item : node) {
+    const std::string key = item.first.as<std::string>();
+    if (!allowed.count(key)) {
+      std::string list;
+      for (const std::string& a : allowed) list += (list.empty() ? "" : ", ") + a;
+      throw DatasetFormatError(path, item.first.Mark().line + 1,
+                               section + ": unknown key '" + key + "' (accepted: " + list + ")");
+    }
+  }
+}
+
+double requireDouble(const YAML::Node& node, const std::string& key, const std::string& path,
+                     const std::string& section) {
+  if (!node[key]) throw DatasetFormatError(path, 0, section + ": missing key '" + key + "'");
+  try {
+    return node[key].as<double>();
+  } catch (const YAML::Exception&) {
+    throw DatasetFormatError(path, node[key].Mark().line + 1,
+                             section + "." + key + ": expected a number");
+  }
+}
+
+}  // namespace
+
+void writeCalibYaml(const std::string& path, const DatasetCalib& calib) {
+  YAML::Node root;
+  root["cameras"] = calib.rig.toYaml();
+  YAML::Node imu;
+  imu["rate_hz"] = calib.imu_rate_hz;
+  imu["gyro_noise_density"] = calib.imu.gyro_noise_density;
+  imu["accel_noise_density"] = calib.imu.accel_noise_density;
+  imu["gyro_random_walk"] = calib.imu.gyro_random_walk;
+  imu["accel_random_walk"] = calib.imu.accel_random_walk;
+  root["imu"] = imu;
+  YAML::Node wheel;
+  wheel["rate_hz"] = calib.wheel_rate_hz;
+  wheel["p_b_o"] =
+      std::vector<double>{calib.wheel.p_b_o.x(), calib.wheel.p_b_o.y(), calib.wheel.p_b_o.z()};
+  wheel["p_b_o"].SetStyle(YAML::EmitterStyle::Flow);
+  wheel["speed_noise_sigma"] = calib.wheel.speed_noise_sigma;
+  wheel["resolution"] = calib.wheel.resolution;
+  wheel["min_speed"] = calib.wheel.min_speed;
+  root["wheel"] = wheel;
+  root["camera_rate_hz"] = calib.camera_rate_hz;
+  root["bev_rate_hz"] = calib.bev_rate_hz;
+  YAML::Node bev;
+  bev["width"] = calib.bev.width_px;
+  bev["height"] = calib.bev.height_px;
+  bev["extent_m"] = calib.bev.extent_m;
+  bev["center_b"] = std::vector<double>{calib.bev.center_b.x(), calib.bev.center_b.y()};
+  bev["center_b"].SetStyle(YAML::EmitterStyle::Flow);
+  bev["ground_z_b"] = calib.bev.ground_z_b;
+  root["bev"] = bev;
+  root["gravity"] = calib.gravity;
+  if (!calib.notes.empty()) {
+    YAML::Node notes;
+    for (const auto& [key, text] : calib.notes) notes[key] = text;
+    root["notes"] = notes;
+  }
+  YAML::Emitter emitter;
+  emitter.SetDoublePrecision(17);
+  emitter << root;
+  writeTextFileAtomically(path,
+                          std::string("# vipsodom dataset calibration\n") + emitter.c_str() + "\n");
+}
+
+DatasetCalib readCalibYaml(const std::string& path) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::BadFile&) {
+    throw DatasetFormatError(path, 0, "cannot open file");
+  } catch (const YAML::Exception& e) {
+    throw DatasetFormatError(path, e.mark.line + 1, e.msg);
+  }
+  checkKeys(root,
+            {"cameras", "imu", "wheel", "camera_rate_hz", "bev_rate_hz", "bev", "gravity", "notes"},
+            path, "calib");
+  DatasetCalib calib;
+  try {
+    if (root["cameras"]) calib.rig = perception::CameraRig::fromYaml(root["cameras"], path);
+    if (root["bev"]) calib.bev = perception::BevGeometry::fromYaml(root["bev"], path).config();
+  } catch (const std::invalid_argument& e) {
+    throw DatasetFormatError(path, 0, e.what());
+  }
+  if (!root["imu"]) throw DatasetFormatError(path, 0, "missing section 'imu'");
+  const YAML::Node imu = root["imu"];
+  checkKeys(imu,
+            {"rate_hz", "gyro_noise_density", "accel_noise_density", "gyro_random_walk",
+             "accel_random_walk"},
+            path, "imu");
+  calib.imu_rate_hz = requireDouble(imu, "rate_hz", path, "imu");
+  calib.imu.gyro_noise_density = requireDouble(imu, "gyro_noise_density", path, "imu");
+  calib.imu.accel_noise_density = requireDouble(imu, "accel_noise_density", path, "imu");
+  calib.imu.gyro_random_walk = requireDouble(imu, "gyro_random_walk", path, "imu");
+  calib.imu.accel_random_walk = requireDouble(imu, "accel_random_walk", path, "imu");
+  if (root["wheel"]) {
+    const YAML::Node wheel = root["wheel"];
+    checkKeys(wheel, {"rate_hz", "p_b_o", "speed_noise_sigma", "resolution", "min_speed"}, path,
+              "wheel");
+    calib.wheel_rate_hz = requireDouble(wheel, "rate_hz", path, "wheel");
+    const auto p =
+        wheel["p_b_o"] ? wheel["p_b_o"].as<std::vector<double>>() : std::vector<double>{};
+    if (p.size() != 3) throw DatasetFormatError(path, 0, "wheel.p_b_o: expected [x, y, z]");
+    calib.wheel.p_b_o = Eigen::Vector3d(p[0], p[1], p[2]);
+    calib.wheel.speed_noise_sigma = requireDouble(wheel, "speed_noise_sigma", path, "wheel");
+    calib.wheel.resolution = requireDouble(wheel, "resolution", path, "wheel");
+    calib.wheel.min_speed = requireDouble(wheel, "min_speed", path, "wheel");
+  }
+  if (root["camera_rate_hz"])
+    calib.camera_rate_hz = requireDouble(root, "camera_rate_hz", path, "calib");
+  if (root["bev_rate_hz"]) calib.bev_rate_hz = requireDouble(root, "bev_rate_hz", path, "calib");
+  if (root["gravity"]) calib.gravity = requireDouble(root, "gravity", path, "calib");
+  if (root["notes"]) {
+    for (const auto& item : root["notes"])
+      calib.notes[item.first.as<std::string>()] = item.second.as<std::string>();
+  }
+  return calib;
+}
+
+void writeDataset(const std::string& directory, const Dataset& d,
+                  const DatasetWriteOptions& options) {
+  fs::create_directories(directory);
+  const fs::path dir(directory);
+  writeCalibYaml((dir / "calib.yaml").string(), d.calib);
+
+  std::string out = "# t,gx,gy,gz,ax,ay,az\n";
+  for (const ImuSample& s : d.imu)
+    appendRow(&out,
+              {s.t, s.gyro.x(), s.gyro.y(), s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z()});
+  writeTextFileAtomically((dir / "imu.csv").string(), out);
+
+  out = "# t,speed\n";
+  for (const WheelSample& s : d.wheel) appendRow(&out, {s.t, s.speed});
+  writeTextFileAtomically((dir / "wheel.csv").string(), out);
+
+  if (!d.groundtruth.empty())
+    writeTumTrajectory((dir / "groundtruth.tum").string(), d.groundtruth,
+                       "ground truth T_w_b: t tx ty tz qx qy qz qw");
+
+  writeTimes((dir / "camera_frames.csv").string(), d.camera_frame_times);
+  out = "# t,camera,feature_id,u,v\n";
+  for (const FeatureObservation& f : d.features) {
+    appendNumber(&out, f.t);
+    out += ',' + std::to_string(f.camera) + ',' + std::to_string(f.feature_id) + ',';
+    appendNumber(&out, f.uv.x());
+    out += ',';
+    appendNumber(&out, f.uv.y());
+    out += '\n';
+  }
+  writeTextFileAtomically((dir / "features.csv").string(), out);
+
+  writeTimes((dir / "bev_frames.csv").string(), d.bev_frame_times);
+  out = "# t,slot_id,type,occupancy,u0,v0,u1,v1,u2,v2,u3,v3,visible\n";
+  for (const BevSlotObservation& s : d.bev_slots) {
+    appendNumber(&out, s.t);
+    out += ',' + std::to_string(s.slot_id) + ',' + perception::toString(s.slot.type) + ',' +
+           perception::toString(s.slot.occupancy);
+    for (const Eigen::Vector2d& c : s.slot.corners_px) {
+      out += ',';
+      appendNumber(&out, c.x());
+      out += ',';
+      appendNumber(&out, c.y());
+    }
+    out += ',' + cornerMask(s.slot.corner_visible) + '\n';
+  }
+  writeTextFileAtomically((dir / "slots.csv").string(), out);
+
+  if (!d.world_slots.empty()) {
+    out = "# id,type,occupancy,x0,y0,x1,y1,x2,y2,x3,y3\n";
+    for (const WorldSlotTruth& s : d.world_slots) {
+      out += std::to_string(s.id) + ',' + perception::toString(s.type) + ',' +
+             perception::toString(s.occupancy);
+      for (const Eigen::Vector2d& c : s.corners) {
+        out += ',';
+        appendNumber(&out, c.x());
+        out += ',';
+        appendNumber(&out, c.y());
+      }
+      out += '\n';
+    }
+    writeTextFileAtomically((dir / "slots_gt.csv").string(), out);
+  }
+
+  if (options.write_bev_images) {
+    if (!d.bev_image) throw std::invalid_argument("writeDataset: dataset has no BEV images");
+    fs::create_directories(dir / "bev");
+    for (size_t i = 0; i < d.bev_frame_times.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06zu.png", i);
+      if (!cv::imwrite((dir / "bev" / name).string(), d.bev_image(i)))
+        throw std::runtime_error("cannot write " + (dir / "bev" / name).string());
+    }
+  }
+}
+
+namespace {
+
+perception::SlotOccupancy occupancyFromString(const std::string& path, int line,
+                                              const std::string& text) {
+  if (text == perception::toString(perception::SlotOccupancy::kVacant))
+    return perception::SlotOccupancy::kVacant;
+  if (text == perception::toString(perception::SlotOccupancy::kOccupied))
+    return perception::SlotOccupancy::kOccupied;
+  if (text == perception::toString(perception::SlotOccupancy::kUnknown))
+    return perception::SlotOccupancy::kUnknown;
+  throw DatasetFormatError(path, line, "occupancy: unknown value '" + text + "'");
+}
+
+perception::SlotType typeFromString(const std::string& path, int line, const std::string& text) {
+  try {
+    return perception::slotTypeFromString(text);
+  } catch (const std::invalid_argument& e) {
+    throw DatasetFormatError(path, line, e.what());
+  }
+}
+
+}  // namespace
+
+Dataset readDataset(const std::string& directory) {
+  const fs::path dir(directory);
+  if (!fs::is_directory(dir)) throw DatasetFormatError(directory, 0, "not a directory");
+  Dataset d;
+  d.name = dir.filename().string();
+  d.calib = readCalibYaml((dir / "calib.yaml").string());
+
+  std::string path = (dir / "imu.csv").string();
+  double previous = -INFINITY;
+  for (const CsvRow& row : readCsv(path, 7)) {
+    ImuSample s;
+    s.t = toDouble(path, row, 0, "t");
+    checkTime(path, row.line, previous, s.t, true);
+    previous = s.t;
+    s.gyro = {toDouble(path, row, 1, "gx"), toDouble(path, row, 2, "gy"),
+              toDouble(path, row, 3, "gz")};
+    s.accel = {toDouble(path, row, 4, "ax"), toDouble(path, row, 5, "ay"),
+               toDouble(path, row, 6, "az")};
+    d.imu.push_back(s);
+  }
+
+  path = (dir / "wheel.csv").string();
+  if (fs::exists(path)) {
+    previous = -INFINITY;
+    for (const CsvRow& row : readCsv(path, 2)) {
+      WheelSample s;
+      s.t = toDouble(path, row, 0, "t");
+      checkTime(path, row.line, previous, s.t, true);
+      previous = s.t;
+      s.speed = toDouble(path, row, 1, "speed");
+      d.wheel.push_back(s);
+    }
+  }
+
+  path = (dir / "groundtruth.tum").string();
+  if (fs::exists(path)) d.groundtruth = readTumTrajectory(path);
+
+  path = (dir / "features.csv").string();
+  if (fs::exists(path)) {
+    previous = -INFINITY;
+    for (const CsvRow& row : readCsv(path, 5)) {
+      FeatureObservation f;
+      f.t = toDouble(path, row, 0, "t");
+      checkTime(path, row.line, previous, f.t, false);
+      previous = f.t;
+      f.camera = static_cast<int>(toInteger(path, row, 1, "camera"));
+      if (f.camera < 0 ||
+          (d.calib.rig.size() > 0 && f.camera >= static_cast<int>(d.calib.rig.size())))
+        throw DatasetFormatError(path, row.line,
+                                 "camera index " + std::to_string(f.camera) + " not in calib.yaml");
+      f.feature_id = toInteger(path, row, 2, "feature_id");
+      f.uv = {toDouble(path, row, 3, "u"), toDouble(path, row, 4, "v")};
+      d.features.push_back(f);
+    }
+  }
+  path = (dir / "camera_frames.csv").string();
+  if (fs::exists(path)) {
+    d.camera_frame_times = readTimes(path);
+  } else {
+    for (const FeatureObservation& f : d.features)
+      if (d.camera_frame_times.empty() || d.camera_frame_times.back() != f.t)
+        d.camera_frame_times.push_back(f.t);
+  }
+
+  path = (dir / "slots.csv").string();
+  if (fs::exists(path)) {
+    previous = -INFINITY;
+    for (const CsvRow& row : readCsv(path, 13)) {
+      BevSlotObservation s;
+      s.t = toDouble(path, row, 0, "t");
+      checkTime(path, row.line, previous, s.t, false);
+      previous = s.t;
+      s.slot_id = static_cast<int>(toInteger(path, row, 1, "slot_id"));
+      s.slot.type = typeFromString(path, row.line, row.fields[2]);
+      s.slot.occupancy = occupancyFromString(path, row.line, row.fields[3]);
+      static const char* names[8] = {"u0", "v0", "u1", "v1", "u2", "v2", "u3", "v3"};
+      for (int c = 0; c < 4; ++c)
+        s.slot.corners_px[c] = {toDouble(path, row, 4 + 2 * c, names[2 * c]),
+                                toDouble(path, row, 5 + 2 * c, names[2 * c + 1])};
+      const std::string& mask = row.fields[12];
+      if (mask.size() != 4 || mask.find_first_not_of("01") != std::string::npos)
+        throw DatasetFormatError(path, row.line,
+                                 "visible: expected 4 characters of 0/1, got '" + mask + "'");
+      for (int c = 0; c < 4; ++c) s.slot.corner_visible[c] = mask[c] == '1';
+      d.bev_slots.push_back(s);
+    }
+  }
+  path = (dir / "bev_frames.csv").string();
+  if (fs::exists(path)) {
+    d.bev_frame_times = readTimes(path);
+  } else {
+    for (const BevSlotObservation& s : d.bev_slots)
+      if (d.bev_frame_times.empty() || d.bev_frame_times.back() != s.t)
+        d.bev_frame_times.push_back(s.t);
+  }
+
+  path = (dir / "slots_gt.csv").string();
+  if (fs::exists(path)) {
+    std::set<int> ids;
+    for (const CsvRow& row : readCsv(path, 11)) {
+      WorldSlotTruth s;
+      s.id = static_cast<int>(toInteger(path, row, 0, "id"));
+      if (!ids.insert(s.id).second)
+        throw DatasetFormatError(path, row.line, "duplicate slot id " + std::to_string(s.id));
+      s.type = typeFromString(path, row.line, row.fields[1]);
+      s.occupancy = occupancyFromString(path, row.line, row.fields[2]);
+      for (int c = 0; c < 4; ++c)
+        s.corners[c] = {toDouble(path, row, 3 + 2 * c, "x"), toDouble(path, row, 4 + 2 * c, "y")};
+      d.world_slots.push_back(s);
+    }
+  }
+
+  if (fs::is_directory(dir / "bev")) {
+    const std::string bev_dir = (dir / "bev").string();
+    d.bev_image = [bev_dir](std::size_t i) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "/%06zu.png", i);
+      cv::Mat image = cv::imread(bev_dir + name, cv::IMREAD_COLOR);
+      if (image.empty()) throw DatasetFormatError(bev_dir + name, 0, "cannot read image");
+      return image;
+    };
+  }
+  return d;
+}
+
+}  // namespace vipsodom::datasets

@@ -95,6 +95,8 @@ SlotTrackerOptions SlotTrackerOptions::fromYaml(const YAML::Node& node,
       real(options.same_slot_distance_m);
     } else if (key == "new_slot_distance_m") {
       real(options.new_slot_distance_m);
+    } else if (key == "suppress_overlapping_births") {
+      options.suppress_overlapping_births = readValue<bool>(value, context, key, "true or false");
     } else if (key == "persistent_map") {
       options.persistent_map = readValue<bool>(value, context, key, "true or false");
     } else {
@@ -102,6 +104,7 @@ SlotTrackerOptions SlotTrackerOptions::fromYaml(const YAML::Node& node,
           context + ": unknown key '" + key +
           "'; accepted: association, min_iou, max_age, min_hits, corner_sigma_m, "
           "hidden_corner_sigma_m, drift_sigma_m_per_sqrt_s, shape_sigma_m_per_sqrt_s, "
+          "suppress_overlapping_births, "
           "same_slot_distance_m, new_slot_distance_m, persistent_map");
     }
   }
@@ -123,6 +126,7 @@ std::string SlotTrackerOptions::describe() const {
       << "hidden_corner_sigma_m: " << hidden_corner_sigma_m << "\n"
       << "drift_sigma_m_per_sqrt_s: " << drift_sigma_m_per_sqrt_s << "\n"
       << "shape_sigma_m_per_sqrt_s: " << shape_sigma_m_per_sqrt_s << "\n"
+      << "suppress_overlapping_births: " << (suppress_overlapping_births ? "true" : "false") << "\n"
       << "same_slot_distance_m: " << same_slot_distance_m << "\n"
       << "new_slot_distance_m: " << new_slot_distance_m << "\n"
       << "persistent_map: " << (persistent_map ? "true" : "false") << "\n";
@@ -153,6 +157,20 @@ MetricSlot alignCornerOrder(const MetricSlot& detection, const MetricSlot& refer
     out.corners[k] = detection.corners[kMirror[k]];
     out.corner_visible[k] = detection.corner_visible[kMirror[k]];
   }
+  return out;
+}
+
+MetricSlot completeHiddenFarCorners(const MetricSlot& slot, double depth_m) {
+  if (slot.corner_visible[2] || slot.corner_visible[3]) return slot;
+  const Eigen::Vector2d entrance = slot.corners[1] - slot.corners[0];
+  if (entrance.norm() < 1e-6) return slot;
+  Eigen::Vector2d normal = Eigen::Vector2d(-entrance.y(), entrance.x()).normalized();
+  const Eigen::Vector2d far_mid = 0.5 * (slot.corners[2] + slot.corners[3]);
+  const Eigen::Vector2d entrance_mid = 0.5 * (slot.corners[0] + slot.corners[1]);
+  if ((far_mid - entrance_mid).dot(normal) < 0.0) normal = -normal;
+  MetricSlot out = slot;
+  out.corners[2] = slot.corners[1] + depth_m * normal;
+  out.corners[3] = slot.corners[0] + depth_m * normal;
   return out;
 }
 
@@ -223,6 +241,13 @@ void SortSlotTracker::predictAll(double t_s) {
       track.last_predict_s = t_s;
     }
   }
+}
+
+bool SortSlotTracker::overlapsAnyTrack(const MetricSlot& detection) const {
+  for (const Track& track : tracks_) {
+    if (slotIoU(detection, track.slot()) >= options_.min_iou) return true;
+  }
+  return false;
 }
 
 int SortSlotTracker::publicIdOf(Track& track) {
@@ -319,7 +344,12 @@ std::vector<int> SortSlotTracker::associate(const std::vector<MetricSlot>& detec
     unmatched = std::move(still_unmatched);
   }
 
+  // Most confident first, so that of two duplicate detections the better one is kept.
+  std::stable_sort(unmatched.begin(), unmatched.end(), [&](int a, int b) {
+    return detections_w[a].confidence > detections_w[b].confidence;
+  });
   for (int d : unmatched) {
+    if (options_.suppress_overlapping_births && overlapsAnyTrack(detections_w[d])) continue;
     Track track;
     track.x = stack(detections_w[d]);
     track.P = measurementCovariance(detections_w[d], options_);

@@ -45,6 +45,12 @@ struct SlotTrackerOptions {
   // Both are random walks with these standard deviations per √second.
   double drift_sigma_m_per_sqrt_s = 0.10;
   double shape_sigma_m_per_sqrt_s = 0.02;
+  // Parking slots never overlap, so a detection that no track took but that overlaps
+  // (IoU ≥ min_iou) an active track or a detection already given a track this frame is a
+  // duplicate detection (a detector without non-maximum suppression emits such pairs,
+  // e.g. slot.json), not a new slot: it is discarded instead of starting a track. Off =
+  // plain SORT, where every unmatched detection starts a track.
+  bool suppress_overlapping_births = true;
 
   // --- Hard match (VISSLAM) -----------------------------------------------------------
   double same_slot_distance_m = 0.5;  // th1
@@ -112,6 +118,7 @@ class SortSlotTracker final : public SlotAssociator {
                                  const std::vector<int>& detection_indices,
                                  std::vector<Track>& tracks, double t_s);
   int publicIdOf(Track& track);
+  bool overlapsAnyTrack(const MetricSlot& detection) const;
   SlotTrack toSlotTrack(const Track& track, bool in_view) const;
 
   SlotTrackerOptions options_;
@@ -144,6 +151,14 @@ class HardMatchAssociator final : public SlotAssociator {
 // between frames. Returns the detection unchanged or mirrored (corners 0↔1, 2↔3),
 // whichever lies closer corner by corner.
 MetricSlot alignCornerOrder(const MetricSlot& detection, const MetricSlot& reference);
+
+// Replaces the far corners (2, 3) of a slot whose far corners are both flagged hidden by
+// the entrance corners pushed `depth_m` along the entrance normal, on the side where the
+// detected far corners lie. Detectors often report such corners truncated or guessed
+// (in slot.json the depth of a 5 m slot varies from 0.3 to 6 m frame to frame), which
+// makes polygon IoU unstable; the paper's detector completes slots from the entrance pair
+// with a size prior in the same way. Slots with a visible far corner are left unchanged.
+MetricSlot completeHiddenFarCorners(const MetricSlot& slot, double depth_m);
 
 // ---- Frames: BEV pixels → body → world ------------------------------------------------
 

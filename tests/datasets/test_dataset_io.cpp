@@ -1,0 +1,183 @@
+// Tests of the dataset directory format: exact round trip and the reader's error messages.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "vipsodom/datasets/dataset_io.h"
+#include "vipsodom/datasets/simulator.h"
+
+namespace vipsodom::datasets {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+class DatasetIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::temp_directory_path() /
+            ("vipsodom_test_dataset_io_" +
+             std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(root_);
+  }
+  void TearDown() override { fs::remove_all(root_); }
+
+  static const Dataset& simulated() {
+    static const Dataset d = simulate("lot1", "straight_0deg", 3).dataset;
+    return d;
+  }
+  // Writes the simulated dataset and returns its directory.
+  fs::path written(const std::string& name = "d") {
+    const fs::path dir = root_ / name;
+    writeDataset(dir.string(), simulated());
+    return dir;
+  }
+  // Replaces line `line` (1-based, counting every line) of a file.
+  static void replaceLine(const fs::path& file, int line, const std::string& text) {
+    std::ifstream in(file);
+    std::string all, l;
+    for (int n = 1; std::getline(in, l); ++n) all += (n == line ? text : l) + "\n";
+    in.close();
+    std::ofstream(file) << all;
+  }
+  static std::string errorOf(const fs::path& dir) {
+    try {
+      readDataset(dir.string());
+    } catch (const DatasetFormatError& e) {
+      return e.what();
+    }
+    return "";
+  }
+
+  fs::path root_;
+};
+
+TEST_F(DatasetIoTest, RoundTripIsExact) {
+  const fs::path dir = written();
+  const Dataset& a = simulated();
+  const Dataset b = readDataset(dir.string());
+  ASSERT_EQ(a.imu.size(), b.imu.size());
+  for (size_t i = 0; i < a.imu.size(); ++i) {
+    EXPECT_EQ(a.imu[i].t, b.imu[i].t);
+    EXPECT_EQ(a.imu[i].gyro, b.imu[i].gyro);
+    EXPECT_EQ(a.imu[i].accel, b.imu[i].accel);
+  }
+  ASSERT_EQ(a.wheel.size(), b.wheel.size());
+  for (size_t i = 0; i < a.wheel.size(); ++i) EXPECT_EQ(a.wheel[i].speed, b.wheel[i].speed);
+  ASSERT_EQ(a.groundtruth.size(), b.groundtruth.size());
+  for (size_t i = 0; i < a.groundtruth.size(); ++i) {
+    EXPECT_EQ(a.groundtruth[i].p, b.groundtruth[i].p);
+    EXPECT_EQ(a.groundtruth[i].q.coeffs(), b.groundtruth[i].q.coeffs());
+  }
+  ASSERT_EQ(a.features.size(), b.features.size());
+  for (size_t i = 0; i < a.features.size(); ++i) {
+    EXPECT_EQ(a.features[i].t, b.features[i].t);
+    EXPECT_EQ(a.features[i].feature_id, b.features[i].feature_id);
+    EXPECT_EQ(a.features[i].uv, b.features[i].uv);
+  }
+  EXPECT_EQ(a.camera_frame_times, b.camera_frame_times);
+  EXPECT_EQ(a.bev_frame_times, b.bev_frame_times);
+  ASSERT_EQ(a.bev_slots.size(), b.bev_slots.size());
+  for (size_t i = 0; i < a.bev_slots.size(); ++i) {
+    EXPECT_EQ(a.bev_slots[i].slot_id, b.bev_slots[i].slot_id);
+    EXPECT_EQ(a.bev_slots[i].slot.type, b.bev_slots[i].slot.type);
+    EXPECT_EQ(a.bev_slots[i].slot.occupancy, b.bev_slots[i].slot.occupancy);
+    EXPECT_EQ(a.bev_slots[i].slot.corner_visible, b.bev_slots[i].slot.corner_visible);
+    for (int c = 0; c < 4; ++c)
+      EXPECT_EQ(a.bev_slots[i].slot.corners_px[c], b.bev_slots[i].slot.corners_px[c]);
+  }
+  ASSERT_EQ(a.world_slots.size(), b.world_slots.size());
+  EXPECT_EQ(a.world_slots[7].corners[2], b.world_slots[7].corners[2]);
+  EXPECT_EQ(a.calib.imu.gyro_noise_density, b.calib.imu.gyro_noise_density);
+  EXPECT_EQ(a.calib.wheel.p_b_o, b.calib.wheel.p_b_o);
+  EXPECT_EQ(a.calib.bev.center_b, b.calib.bev.center_b);
+  ASSERT_EQ(b.calib.rig.size(), 1u);
+  EXPECT_TRUE(a.calib.rig.camera(0).T_b_c.isApprox(b.calib.rig.camera(0).T_b_c, 1e-15));
+  EXPECT_EQ(a.calib.notes, b.calib.notes);
+  // Writing what was read reproduces every file byte for byte.
+  Dataset again = b;
+  writeDataset((root_ / "again").string(), again);
+  for (const auto& entry : fs::directory_iterator(dir))
+    EXPECT_EQ(slurp(entry.path()), slurp(root_ / "again" / entry.path().filename()))
+        << entry.path().filename();
+}
+
+TEST_F(DatasetIoTest, BevImagesAreWrittenAndReadBack) {
+  Dataset d = simulated();
+  const size_t frames = d.bev_frame_times.size();
+  d.bev_frame_times.resize(3);  // keep the test fast
+  d.bev_slots.clear();
+  DatasetWriteOptions options;
+  options.write_bev_images = true;
+  writeDataset((root_ / "img").string(), d, options);
+  const Dataset back = readDataset((root_ / "img").string());
+  ASSERT_TRUE(static_cast<bool>(back.bev_image));
+  const cv::Mat a = d.bev_image(1), b = back.bev_image(1);
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);  // PNG is lossless
+  EXPECT_GT(frames, 3u);
+}
+
+TEST_F(DatasetIoTest, MalformedRowNamesFileAndLine) {
+  const fs::path dir = written();
+  replaceLine(dir / "imu.csv", 5, "0.03,0,0,zero,0,0,9.81");
+  const std::string message = errorOf(dir);
+  EXPECT_NE(message.find("imu.csv:5:"), std::string::npos) << message;
+  EXPECT_NE(message.find("gz"), std::string::npos) << message;
+}
+
+TEST_F(DatasetIoTest, WrongFieldCountNamesFileAndLine) {
+  const fs::path dir = written();
+  replaceLine(dir / "features.csv", 10, "0.05,0,12,300.5");
+  const std::string message = errorOf(dir);
+  EXPECT_NE(message.find("features.csv:10:"), std::string::npos) << message;
+  EXPECT_NE(message.find("expected 5 fields, got 4"), std::string::npos) << message;
+}
+
+TEST_F(DatasetIoTest, NonMonotonicTimestampsAreRejected) {
+  const fs::path dir = written();
+  // Line 2 is t = 0 (line 1 is the header): stamp the 4th sample earlier than the 3rd.
+  replaceLine(dir / "wheel.csv", 5, "0.015,0");
+  const std::string message = errorOf(dir);
+  EXPECT_NE(message.find("wheel.csv:5:"), std::string::npos) << message;
+  EXPECT_NE(message.find("strictly increase"), std::string::npos) << message;
+
+  const fs::path dir2 = written("d2");
+  replaceLine(dir2 / "slots.csv", 3,
+              "0,5,perpendicular,vacant,1,2,3,4,5,6,7,8,1111");  // ok: equal t is allowed
+  std::string ok_or_err = errorOf(dir2);
+  EXPECT_EQ(ok_or_err.find("slots.csv:3:"), std::string::npos) << ok_or_err;
+}
+
+TEST_F(DatasetIoTest, BadEnumsAndCalibKeysAreReported) {
+  const fs::path dir = written();
+  std::ifstream in(dir / "slots.csv");
+  std::string header, first;
+  std::getline(in, header);
+  std::getline(in, first);
+  in.close();
+  ASSERT_FALSE(first.empty());
+  replaceLine(dir / "slots.csv", 2, first.substr(0, first.rfind(',')) + ",11x1");
+  std::string message = errorOf(dir);
+  EXPECT_NE(message.find("slots.csv:2:"), std::string::npos) << message;
+  EXPECT_NE(message.find("visible"), std::string::npos) << message;
+
+  const fs::path dir2 = written("d2");
+  std::ofstream(dir2 / "calib.yaml", std::ios::app) << "frobnicate: 3\n";
+  message = errorOf(dir2);
+  EXPECT_NE(message.find("calib.yaml"), std::string::npos) << message;
+  EXPECT_NE(message.find("unknown key 'frobnicate'"), std::string::npos) << message;
+}
+
+TEST_F(DatasetIoTest, MissingDirectoryIsAClearError) {
+  const std::string message = errorOf(root_ / "does_not_exist");
+  EXPECT_NE(message.find("not a directory"), std::string::npos) << message;
+}
+
+}  // namespace
+}  // namespace vipsodom::datasets

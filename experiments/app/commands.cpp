@@ -5,11 +5,13 @@
 namespace vipsodom::cli {
 
 CliCommand makeSelfcheckCommand();
+CliCommand makeSimulateCommand();
 CliCommand makeEvalCommand();
 
 const std::vector<CliCommand>& allCommands() {
   static const std::vector<CliCommand> commands = {
       makeSelfcheckCommand(),
+      makeSimulateCommand(),
       makeEvalCommand(),
   };
   return commands;

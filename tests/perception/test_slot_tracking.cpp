@@ -7,6 +7,7 @@
 #include <set>
 
 #include "vipsodom/perception/slot_tracker.h"
+#include "vipsodom/perception/slot_tracker_egomotion.h"
 
 namespace vipsodom::perception {
 namespace {
@@ -334,6 +335,70 @@ TEST(SlotTrackingSimulation, PersistentMapKeepsIdsWhenTheVehicleReturns) {
   // Slots near the turning point never leave the view; the others get a second id.
   EXPECT_GE(p.fragmentation, 8);
   EXPECT_EQ(p.merges, 0);
+}
+
+// ---- slot-based ego-motion (used where a recording has no pose) -------------------------
+
+TEST(SlotEgoMotion, FitRigid2dRecoversAnExactMotion) {
+  const Eigen::Isometry2d T_b_a = Eigen::Translation2d(1.5, -0.7) * Eigen::Rotation2Dd(0.3);
+  std::vector<Eigen::Vector2d> a = {{0, 0}, {2.5, 0}, {2.5, -5}, {0, -5}, {7, 3}};
+  std::vector<Eigen::Vector2d> b;
+  for (const auto& p : a) b.push_back(T_b_a * p);
+  b.back() += Eigen::Vector2d(3.0, 3.0);  // an outlier with zero weight is ignored
+  Eigen::Isometry2d fitted;
+  ASSERT_TRUE(fitRigid2d(a, b, {1, 1, 0.5, 0.5, 0.0}, fitted));
+  EXPECT_TRUE(fitted.matrix().isApprox(T_b_a.matrix(), 1e-12));
+  // One point cannot fix the rotation.
+  EXPECT_FALSE(fitRigid2d({a[0]}, {b[0]}, {1.0}, fitted));
+}
+
+TEST(SlotEgoMotion, FollowsACurvedDriveFromNoisySlots) {
+  // 3 m/s for 15 s on an arc of 0.02 rad/s past two rows; detections in the body frame.
+  const std::vector<TrueSlot> slots = twoRows(24);
+  Drive drive;
+  drive.T_w_b_true = [](double t) {
+    const double w = 0.02, v = 3.0;
+    const double yaw = w * t;
+    return Eigen::Isometry2d(
+        Eigen::Translation2d(v / w * std::sin(yaw), v / w * (1.0 - std::cos(yaw))) *
+        Eigen::Rotation2Dd(yaw));
+  };
+  drive.duration_s = 15.0;
+  // Bend the rows with the path: a slot's corners (x, y) of the straight layout are put
+  // at lateral offset y beside the path point reached at arc length x. Slots are in view
+  // from the first frame: without any slot the motion is unobservable.
+  std::vector<TrueSlot> curved = slots;
+  for (TrueSlot& s : curved) {
+    for (Eigen::Vector2d& c : s.slot_w.corners) {
+      c = drive.T_w_b_true(c.x() / 3.0) * Eigen::Vector2d(0.0, c.y());
+    }
+  }
+  const std::vector<Frame> frames = simulate(curved, drive, 11);
+  SlotEgoMotion ego;
+  Eigen::Isometry2d last = Eigen::Isometry2d::Identity();
+  int predicted_only = 0;
+  for (const Frame& frame : frames) {
+    const Eigen::Isometry2d T_b_w = drive.T_w_b_true(frame.t_s).inverse();
+    std::vector<MetricSlot> slots_b;
+    for (const MetricSlot& s : frame.detections_w) slots_b.push_back(transformSlot(T_b_w, s));
+    const SlotEgoMotionStep step = ego.update(slots_b, frame.t_s);
+    predicted_only += step.predicted_only ? 1 : 0;
+    last = step.T_w_b;
+  }
+  // Truth relative to the first pose.
+  const Eigen::Isometry2d truth =
+      drive.T_w_b_true(0.0).inverse() * drive.T_w_b_true(frames.back().t_s);
+  const double path = 3.0 * frames.back().t_s;
+  const double position_error = (last.translation() - truth.translation()).norm();
+  const double yaw_error =
+      std::abs(Eigen::Rotation2Dd(last.linear().transpose() * truth.linear()).smallestAngle());
+  std::cout << "[ slot ego-motion ] " << path << " m: position error " << position_error
+            << " m, yaw error " << yaw_error * 180.0 / M_PI << " deg\n";
+  // Frame-to-frame odometry drifts like a random walk: over seeds 11–14 the error was
+  // 0.14–0.90 m and 0.07–1.2°. Bounds leave room for that spread.
+  EXPECT_LT(position_error, 0.03 * path);
+  EXPECT_LT(yaw_error, 2.0 * M_PI / 180.0);
+  EXPECT_LE(predicted_only, 2);
 }
 
 }  // namespace

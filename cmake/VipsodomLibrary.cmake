@@ -2,7 +2,9 @@
 # One library per top-level folder: sources are <folder>/src/*.cpp, public headers
 # <folder>/include/vipsodom/<folder>/*.h. A folder without sources yet becomes an
 # INTERFACE library so that the layering is already visible to CMake.
-set(VIPSODOM_WARNINGS -Wall -Wextra -Wno-unknown-pragmas)
+# -Wmaybe-uninitialized is off: GCC 12 reports false positives inside Eigen's fixed-size
+# expressions in Release builds (a known GCC/Eigen interaction), drowning real warnings.
+set(VIPSODOM_WARNINGS -Wall -Wextra -Wno-unknown-pragmas -Wno-maybe-uninitialized)
 
 function(vipsodom_add_library folder)
   cmake_parse_arguments(ARG "" "" "PUBLIC_DEPS" ${ARGN})

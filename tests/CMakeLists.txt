@@ -19,9 +19,14 @@ foreach(folder graph factors perception datasets frontend odometry experiments)
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${folder}/*.cpp)
   if(sources)
     add_executable(test_${folder} ${sources})
-    # Tests may use any layer (e.g. dataset readers in factor tests).
-    target_link_libraries(test_${folder} PRIVATE vipsodom::${folder} vipsodom::experiments
-                                                 vipsodom_testing GTest::gtest_main)
+    # Tests may use any layer (e.g. dataset readers in factor tests); the graph tests stay
+    # on graph + factors so the core builds and tests on its own.
+    if(folder STREQUAL "graph")
+      set(test_deps vipsodom::graph vipsodom::factors)
+    else()
+      set(test_deps vipsodom::${folder} vipsodom::experiments)
+    endif()
+    target_link_libraries(test_${folder} PRIVATE ${test_deps} vipsodom_testing GTest::gtest_main)
     target_compile_options(test_${folder} PRIVATE ${VIPSODOM_WARNINGS})
     gtest_discover_tests(test_${folder} DISCOVERY_TIMEOUT 60
       WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}

@@ -67,14 +67,16 @@ int runSelfcheck(const std::vector<std::string>& args) {
   const SolveSummary summary = backend.solve(graph, values);
   double max_error = 0.0;
   for (int i = 0; i < num_poses; ++i) {
-    max_error = std::max(max_error, (values.at<Pose3>(X(i)).translation - truth[i].translation).norm());
+    max_error =
+        std::max(max_error, (values.at<Pose3>(X(i)).translation - truth[i].translation).norm());
   }
   const double graph_cost = graph.error(values);
-  const double relative = std::abs(graph_cost - summary.final_cost) /
-                          std::max(1e-12, std::abs(summary.final_cost));
+  const double relative =
+      std::abs(graph_cost - summary.final_cost) / std::max(1e-12, std::abs(summary.final_cost));
   std::cout << "registered factor kinds:";
   for (const auto& name : registry.names()) std::cout << " " << name;
-  std::cout << "\n" << summary.brief_report << "\nmax position error " << max_error
+  std::cout << "\n"
+            << summary.brief_report << "\nmax position error " << max_error
             << " m, graph error vs Ceres cost relative difference " << relative << "\n";
   const bool ok = summary.usable && max_error < 1e-3 && relative < 1e-9;
   std::cout << (ok ? "selfcheck: PASS" : "selfcheck: FAIL") << "\n";

@@ -37,8 +37,8 @@ int main(int argc, char** argv) {
     try {
       return command.run(std::vector<std::string>(args.begin() + 1, args.end()));
     } catch (const boost::program_options::error& e) {
-      std::cerr << "vipsodom " << command.name << ": " << e.what()
-                << "\n(see `vipsodom " << command.name << " --help`)\n";
+      std::cerr << "vipsodom " << command.name << ": " << e.what() << "\n(see `vipsodom "
+                << command.name << " --help`)\n";
       return 2;
     } catch (const std::exception& e) {
       std::cerr << "vipsodom " << command.name << ": error: " << e.what() << "\n";

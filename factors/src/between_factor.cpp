@@ -22,8 +22,8 @@ bool Pose3BetweenFactor::evaluateUnwhitened(double const* const* parameters, dou
   const Eigen::Matrix3d R_w_i = T_w_i.R();
   const Eigen::Matrix3d R_m = T_i_j_.R();
   const Eigen::Vector3d p_i_j = R_w_i.transpose() * (T_w_j.translation - T_w_i.translation);
-  const Eigen::Quaterniond q_err = T_i_j_.rotation.conjugate() * T_w_i.rotation.conjugate() *
-                                   T_w_j.rotation;
+  const Eigen::Quaterniond q_err =
+      T_i_j_.rotation.conjugate() * T_w_i.rotation.conjugate() * T_w_j.rotation;
   const Eigen::Vector3d r_rot = so3::log(q_err);
   Eigen::Map<Eigen::Matrix<double, 6, 1>> r(residual);
   r.head<3>() = R_m.transpose() * (p_i_j - T_i_j_.translation);

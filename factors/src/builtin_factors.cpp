@@ -2,6 +2,7 @@
 #include "vipsodom/factors/builtin_factors.h"
 
 #include "vipsodom/graph/factor_registry.h"
+#include "vipsodom/graph/marginalizer.h"
 
 namespace vipsodom::factors {
 
@@ -14,6 +15,7 @@ FactorKind imuWssKind();
 
 void registerBuiltinFactors() {
   FactorRegistry& registry = FactorRegistry::global();
+  registry.add(marginalizationPriorKind(), /*add_if_missing=*/true);  // lives in graph/
   for (auto make : {priorKind, betweenKind, reprojectionKind, psRegistrationKind, imuWssKind}) registry.add(make(), /*add_if_missing=*/true);
 }
 

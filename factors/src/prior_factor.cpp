@@ -11,8 +11,7 @@ namespace vipsodom::factors {
 
 using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
-Pose3PriorFactor::Pose3PriorFactor(Key key, const Pose3& prior, NoiseModel noise,
-                                   RobustLoss loss)
+Pose3PriorFactor::Pose3PriorFactor(Key key, const Pose3& prior, NoiseModel noise, RobustLoss loss)
     : Factor({key}, std::move(noise), loss), prior_(prior) {
   if (residualDimension() != 6) throw std::invalid_argument("Pose3 prior needs a 6-D noise model");
 }
@@ -77,8 +76,8 @@ FactorKind priorKind() {
     try {
       values = spec["measurement"].as<std::vector<double>>();
     } catch (const YAML::Exception&) {
-      throw std::invalid_argument("prior.measurement: expected a list of " +
-                                  std::to_string(size) + " numbers");
+      throw std::invalid_argument("prior.measurement: expected a list of " + std::to_string(size) +
+                                  " numbers");
     }
     if (static_cast<int>(values.size()) != size) {
       throw std::invalid_argument("prior.measurement: expected " + std::to_string(size) +

@@ -60,9 +60,10 @@ SolverOptions SolverOptions::fromYaml(const YAML::Node& node, const std::string&
         options.verbose = item.second.as<bool>();
       } else {
         throw std::invalid_argument(
-            where + ": unknown key; accepted: linear_solver, trust_region, max_iterations, "
-                    "max_time_s, num_threads, function_tolerance, gradient_tolerance, "
-                    "parameter_tolerance, verbose");
+            where +
+            ": unknown key; accepted: linear_solver, trust_region, max_iterations, "
+            "max_time_s, num_threads, function_tolerance, gradient_tolerance, "
+            "parameter_tolerance, verbose");
       }
     } catch (const YAML::Exception& e) {
       throw std::invalid_argument(where + ": " + e.what());
@@ -103,9 +104,7 @@ void CeresBackend::reset() {
   parameter_blocks_.clear();
 }
 
-int CeresBackend::numResidualBlocks() const {
-  return problem_ ? problem_->NumResidualBlocks() : 0;
-}
+int CeresBackend::numResidualBlocks() const { return problem_ ? problem_->NumResidualBlocks() : 0; }
 
 void CeresBackend::synchronize(const FactorGraph& graph, Values& values,
                                const std::set<Key>& constant_keys) {
@@ -142,9 +141,8 @@ void CeresBackend::synchronize(const FactorGraph& graph, Values& values,
     for (std::size_t i = 0; i < factor->keys().size(); ++i) {
       const Key key = factor->keys()[i];
       if (!values.exists(key)) {
-        throw std::invalid_argument(factor->kind() + " factor on " +
-                                    keysToString(factor->keys()) + ": variable " +
-                                    keyToString(key) + " is not in Values");
+        throw std::invalid_argument(factor->kind() + " factor on " + keysToString(factor->keys()) +
+                                    ": variable " + keyToString(key) + " is not in Values");
       }
       double* block = values.mutableData(key, types[i]);
       if (!parameter_blocks_.count(key)) {

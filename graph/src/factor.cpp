@@ -11,10 +11,10 @@ using RowMajorMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eig
 // Jacobians with the factor's square-root information.
 class WhitenedCostFunction : public ceres::CostFunction {
  public:
-  explicit WhitenedCostFunction(std::shared_ptr<const Factor> factor)
-      : factor_(std::move(factor)) {
+  explicit WhitenedCostFunction(std::shared_ptr<const Factor> factor) : factor_(std::move(factor)) {
     set_num_residuals(factor_->residualDimension());
-    for (int size : factor_->parameterBlockSizes()) mutable_parameter_block_sizes()->push_back(size);
+    for (int size : factor_->parameterBlockSizes())
+      mutable_parameter_block_sizes()->push_back(size);
   }
 
   bool Evaluate(double const* const* parameters, double* residuals,

@@ -67,8 +67,8 @@ std::vector<std::string> FactorRegistry::enabledKinds(const YAML::Node& factors_
   for (const auto& item : factors_config) {
     const auto name = item.first.as<std::string>();
     if (!contains(name)) {
-      throw std::invalid_argument("factors." + name + ": unknown factor kind; registered kinds: " +
-                                  joinNames(names()));
+      throw std::invalid_argument("factors." + name +
+                                  ": unknown factor kind; registered kinds: " + joinNames(names()));
     }
     const YAML::Node enabled_node = item.second["enabled"];
     try {
@@ -95,8 +95,8 @@ Key parseKey(const YAML::Node& node, const std::string& context) {
 std::vector<Key> parseKeys(const YAML::Node& node, std::size_t expected_count,
                            const std::string& context) {
   if (!node || !node.IsSequence() || node.size() != expected_count) {
-    throw std::invalid_argument(context + ": expected a list of " +
-                                std::to_string(expected_count) + " keys such as [x0, x1]");
+    throw std::invalid_argument(context + ": expected a list of " + std::to_string(expected_count) +
+                                " keys such as [x0, x1]");
   }
   std::vector<Key> keys;
   for (std::size_t i = 0; i < node.size(); ++i) {

@@ -11,8 +11,7 @@ Symbol::Symbol(char chr, std::uint64_t index) : chr_(chr), index_(index) {
   }
 }
 
-Symbol::Symbol(Key key)
-    : chr_(static_cast<char>(key >> kIndexBits)), index_(key & kMaxIndex) {}
+Symbol::Symbol(Key key) : chr_(static_cast<char>(key >> kIndexBits)), index_(key & kMaxIndex) {}
 
 Symbol Symbol::parse(const std::string& text) {
   if (text.size() < 2 || !std::isalpha(static_cast<unsigned char>(text[0]))) {

@@ -57,8 +57,7 @@ RobustLoss RobustLoss::fromName(const std::string& name, double scale) {
   }
   if (name == "huber") return huber(scale);
   if (name == "cauchy") return cauchy(scale);
-  throw std::invalid_argument("unknown robust loss '" + name +
-                              "'; accepted: none, huber, cauchy");
+  throw std::invalid_argument("unknown robust loss '" + name + "'; accepted: none, huber, cauchy");
 }
 
 std::string RobustLoss::name() const {

@@ -76,8 +76,8 @@ void Values::retract(Key key, const Eigen::VectorXd& delta) {
   const Entry& e = entry(key);
   if (delta.size() != e.type->tangent_size) {
     throw ValuesError("retract of " + keyToString(key) + ": delta has size " +
-                      std::to_string(delta.size()) + ", tangent size of " + e.type->name +
-                      " is " + std::to_string(e.type->tangent_size));
+                      std::to_string(delta.size()) + ", tangent size of " + e.type->name + " is " +
+                      std::to_string(e.type->tangent_size));
   }
   const Eigen::VectorXd moved = e.type->plus(e.block.get(), delta);
   std::copy(moved.data(), moved.data() + moved.size(), e.block.get());

@@ -9,8 +9,8 @@
 namespace vipsodom {
 namespace {
 
-using PoseManifold = ceres::ProductManifold<ceres::EuclideanManifold<3>,
-                                            ceres::EigenQuaternionManifold>;
+using PoseManifold =
+    ceres::ProductManifold<ceres::EuclideanManifold<3>, ceres::EigenQuaternionManifold>;
 
 // Ceres' EigenQuaternionManifold: Plus(q, δ) = [sin|δ| δ/|δ|, cos|δ|] ⊗ q, so
 // Minus(y, x) = log_c(y ⊗ x⁻¹) with log_c(z) = atan2(|z_v|, z_w) z_v / |z_v|.
@@ -95,8 +95,8 @@ Eigen::MatrixXd VariableType::plusJacobian(const double* x) const {
 }
 
 VariableTypeRegistry::VariableTypeRegistry() {
-  VariableType pose = makeType("Pose3", std::make_shared<PoseManifold>(),
-                               {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0});
+  VariableType pose =
+      makeType("Pose3", std::make_shared<PoseManifold>(), {0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0});
   pose.minus_jacobian = poseMinusJacobian;
   add(std::move(pose));
   add(makeType("SpeedBias", std::make_shared<ceres::EuclideanManifold<9>>(),

@@ -29,10 +29,10 @@ namespace vipsodom::testing {
     const double worst = rel.maxCoeff(&row, &col);
     if (!(worst <= tolerance)) {
       std::ostringstream msg;
-      msg << factor.kind() << " factor: Jacobian w.r.t. " << keyToString(key) << " ("
-          << type.name << ") entry (" << row << ", " << col << ") analytic "
-          << analytic[i](row, col) << " vs numeric " << numeric(row, col) << " (error " << worst
-          << " > " << tolerance << ")\nanalytic:\n"
+      msg << factor.kind() << " factor: Jacobian w.r.t. " << keyToString(key) << " (" << type.name
+          << ") entry (" << row << ", " << col << ") analytic " << analytic[i](row, col)
+          << " vs numeric " << numeric(row, col) << " (error " << worst << " > " << tolerance
+          << ")\nanalytic:\n"
           << analytic[i] << "\nnumeric:\n"
           << numeric;
       return ::testing::AssertionFailure() << msg.str();

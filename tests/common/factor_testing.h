@@ -35,9 +35,9 @@ std::string sharedDataPath(const std::string& relative);
 }  // namespace vipsodom::testing
 
 // Skips the current test with a clear message when a shared data folder is missing.
-#define VIPSODOM_REQUIRE_SHARED_DATA(var, relative)                                        \
-  const std::string var = ::vipsodom::testing::sharedDataPath(relative);                   \
-  if (var.empty()) {                                                                       \
-    GTEST_SKIP() << "shared data '" << (relative)                                          \
-                 << "' not found (looked in ../shared/data and $VIPS_SHARED_DATA)";        \
+#define VIPSODOM_REQUIRE_SHARED_DATA(var, relative)                                 \
+  const std::string var = ::vipsodom::testing::sharedDataPath(relative);            \
+  if (var.empty()) {                                                                \
+    GTEST_SKIP() << "shared data '" << (relative)                                   \
+                 << "' not found (looked in ../shared/data and $VIPS_SHARED_DATA)"; \
   }

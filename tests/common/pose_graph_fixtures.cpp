@@ -39,28 +39,32 @@ PoseGraphProblem makeHelixPoseGraph(const PoseGraphSpec& spec) {
   Pose3 composed = problem.truth[0];
   problem.initial.insert(X(0), composed);
   for (int i = 1; i < spec.num_poses; ++i) {
-    const Pose3 measured =
-        perturb(problem.truth[i - 1].inverse() * problem.truth[i], rng,
-                spec.odometry_sigma_translation, spec.odometry_sigma_rotation);
+    const Pose3 measured = perturb(problem.truth[i - 1].inverse() * problem.truth[i], rng,
+                                   spec.odometry_sigma_translation, spec.odometry_sigma_rotation);
     problem.graph.add(
         std::make_shared<factors::Pose3BetweenFactor>(X(i - 1), X(i), measured, odometry_noise));
     composed = composed * measured;
     problem.initial.insert(X(i), composed);
   }
-  std::uniform_real_distribution<double> uniform(0.0, 1.0);
   std::uniform_int_distribution<int> random_pose(0, spec.num_poses - 1);
-  for (int i = per_turn; i < spec.num_poses; i += spec.loop_every) {
+  // Deterministic outlier pattern: every `period`-th loop closure is an outlier.
+  const int period =
+      spec.outlier_share > 0.0 ? static_cast<int>(std::lround(1.0 / spec.outlier_share)) : 0;
+  int loop_index = 0;
+  for (int i = per_turn; i < spec.num_poses; i += spec.loop_every, ++loop_index) {
     int j = i - per_turn;
     Pose3 measured = perturb(problem.truth[j].inverse() * problem.truth[i], rng,
                              spec.odometry_sigma_translation, spec.odometry_sigma_rotation);
-    if (uniform(rng) < spec.outlier_share) {
+    if (period > 0 && loop_index % period == period / 2) {
       // Gross outlier: a closure to a random pose with a random relative transform.
       j = random_pose(rng);
       measured = perturb(Pose3(), rng, 5.0, 1.0);
     }
     if (j == i) continue;
-    problem.loop_closures.push_back(problem.graph.add(std::make_shared<factors::Pose3BetweenFactor>(
-        X(j), X(i), measured, odometry_noise, spec.loop_loss)));
+    const FactorHandle handle = problem.graph.add(std::make_shared<factors::Pose3BetweenFactor>(
+        X(j), X(i), measured, odometry_noise, spec.loop_loss));
+    problem.loop_closures.push_back(handle);
+    if (period > 0 && loop_index % period == period / 2) problem.outliers.push_back(handle);
   }
   return problem;
 }

@@ -13,17 +13,19 @@ namespace vipsodom::testing {
 
 struct PoseGraphProblem {
   FactorGraph graph;
-  Values initial;             // odometry-composed initial guess (drifts)
-  std::vector<Pose3> truth;   // X(i)
+  Values initial;            // odometry-composed initial guess (drifts)
+  std::vector<Pose3> truth;  // X(i)
   std::vector<FactorHandle> loop_closures;
+  std::vector<FactorHandle> outliers;  // the loop closures that are gross outliers
 };
 
 struct PoseGraphSpec {
   int num_poses = 120;
   double odometry_sigma_translation = 0.05;
   double odometry_sigma_rotation = 0.01;
-  int loop_every = 5;           // a loop closure from every loop_every-th pose of later turns
-  double outlier_share = 0.0;   // share of loop closures replaced by gross outliers
+  int loop_every = 5;          // a loop closure from every loop_every-th pose of later turns
+  double outlier_share = 0.0;  // share of loop closures replaced by gross outliers
+                               // (deterministic: every round(1/share)-th one)
   RobustLoss loop_loss = RobustLoss::none();
   unsigned seed = 42;
 };

@@ -34,8 +34,8 @@ class Values {
   void insert(Key key, const std::string& type_name, const double* data);
   template <class T>
   void insert(Key key, const T& value) {
-    std::vector<double> block(VariableTypeRegistry::global().get(VariableTraits<T>::kName)
-                                  .ambient_size);
+    std::vector<double> block(
+        VariableTypeRegistry::global().get(VariableTraits<T>::kName).ambient_size);
     VariableTraits<T>::toBlock(value, block.data());
     insert(key, VariableTraits<T>::kName, block.data());
   }

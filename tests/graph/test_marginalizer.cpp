@@ -1,0 +1,186 @@
+// Marginalization must be exact where it can be: on a linear-Gaussian problem, and on a
+// nonlinear pose graph linearized at its optimum.
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/covariance.h>
+#include <ceres/problem.h>
+#include <gtest/gtest.h>
+
+#include "common/factor_testing.h"
+#include "common/pose_graph_fixtures.h"
+#include "vipsodom/factors/prior_factor.h"
+#include "vipsodom/graph/ceres_backend.h"
+#include "vipsodom/graph/marginalizer.h"
+#include "vipsodom/graph/so3.h"
+
+namespace vipsodom {
+namespace {
+
+Key P(int i) { return Symbol('p', i).key(); }
+
+// Linear factor r = x_j − x_i − d on Point3.
+struct DifferenceResidual {
+  Eigen::Vector3d d;
+  template <typename T>
+  bool operator()(const T* xi, const T* xj, T* r) const {
+    for (int k = 0; k < 3; ++k) r[k] = xj[k] - xi[k] - T(d[k]);
+    return true;
+  }
+};
+
+class PointDifferenceFactor : public CostFunctionFactor {
+ public:
+  PointDifferenceFactor(Key i, Key j, const Eigen::Vector3d& d, NoiseModel noise)
+      : CostFunctionFactor(
+            {i, j}, std::move(noise), RobustLoss::none(),
+            std::make_unique<ceres::AutoDiffCostFunction<DifferenceResidual, 3, 3, 3>>(
+                new DifferenceResidual{d})) {}
+  std::string kind() const override { return "point_difference"; }
+  std::vector<std::string> variableTypes() const override { return {"Point3", "Point3"}; }
+};
+
+SolverOptions tightOptions() {
+  SolverOptions options;
+  options.linear_solver = "DENSE_QR";
+  options.function_tolerance = 1e-16;
+  options.gradient_tolerance = 1e-16;
+  options.parameter_tolerance = 1e-16;
+  options.max_iterations = 100;
+  return options;
+}
+
+// Marginal covariance of `keys` from Ceres' own covariance estimator (independent of the
+// Marginalizer's Schur complement).
+Eigen::MatrixXd ceresCovariance(const FactorGraph& graph, Values& values,
+                                const std::vector<Key>& keys) {
+  ceres::Problem problem;
+  for (const auto& [handle, factor] : graph.factors()) {
+    std::vector<double*> blocks;
+    for (Key key : factor->keys()) blocks.push_back(values.mutableData(key));
+    problem.AddResidualBlock(Factor::makeCostFunction(factor), nullptr, blocks);
+  }
+  ceres::Covariance::Options options;
+  options.algorithm_type = ceres::DENSE_SVD;
+  ceres::Covariance covariance(options);
+  std::vector<const double*> blocks;
+  for (Key key : keys) blocks.push_back(values.data(key));
+  EXPECT_TRUE(covariance.Compute(blocks, &problem));
+  Eigen::MatrixXd out(3 * keys.size(), 3 * keys.size());
+  std::vector<double> buffer(out.size());
+  covariance.GetCovarianceMatrix(blocks, buffer.data());
+  return Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+      buffer.data(), out.rows(), out.cols());
+}
+
+TEST(Marginalizer, ExactOnLinearGaussianProblem) {
+  std::mt19937 rng(2);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const auto randomVector = [&] { return Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)); };
+  FactorGraph graph;
+  Values values;
+  const int n = 7;
+  for (int i = 0; i < n; ++i) values.insert(P(i), Point3(randomVector()));
+  graph.add(std::make_shared<factors::EuclideanPriorFactor>(P(0), "Point3", randomVector(),
+                                                            NoiseModel::isotropic(3, 0.5)));
+  for (int i = 0; i + 1 < n; ++i) {
+    graph.add(std::make_shared<PointDifferenceFactor>(
+        P(i), P(i + 1), randomVector(), NoiseModel::diagonal(Eigen::Vector3d(0.2, 0.3, 0.4))));
+  }
+  // Cross links create fill-in between the kept variables.
+  graph.add(std::make_shared<PointDifferenceFactor>(P(0), P(3), randomVector(),
+                                                    NoiseModel::isotropic(3, 0.7)));
+  graph.add(std::make_shared<PointDifferenceFactor>(P(1), P(5), randomVector(),
+                                                    NoiseModel::isotropic(3, 0.6)));
+  graph.add(std::make_shared<PointDifferenceFactor>(P(2), P(6), randomVector(),
+                                                    NoiseModel::isotropic(3, 0.9)));
+
+  Values full = values;
+  CeresBackend backend(tightOptions());
+  backend.solve(graph, full);
+  const std::vector<Key> kept = {P(2), P(3), P(4), P(5), P(6)};
+  const Eigen::MatrixXd full_covariance = ceresCovariance(graph, full, kept);
+
+  // Linearize at a point away from the optimum: exact for a linear problem anyway.
+  FactorGraph reduced = graph;
+  Values reduced_values = values;
+  Marginalizer marginalizer;
+  FactorHandle prior_handle;
+  ASSERT_TRUE(marginalizer.marginalizeKeys(reduced, reduced_values, {P(0), P(1)}, &prior_handle));
+  EXPECT_FALSE(reduced_values.exists(P(0)));
+  EXPECT_TRUE(reduced.factorsTouching(P(0)).empty());
+  CeresBackend reduced_backend(tightOptions());
+  reduced_backend.solve(reduced, reduced_values);
+  for (Key key : kept) {
+    EXPECT_LT((reduced_values.at<Point3>(key) - full.at<Point3>(key)).norm(), 1e-6)
+        << keyToString(key);
+  }
+  const Eigen::MatrixXd reduced_covariance = ceresCovariance(reduced, reduced_values, kept);
+  EXPECT_LT((reduced_covariance - full_covariance).cwiseAbs().maxCoeff(), 1e-6);
+
+  // Marginalizing from the whole graph: the prior's information is the inverse of the
+  // kept variables' marginal covariance.
+  std::vector<Key> prior_keys;
+  const auto all = graph.handles();
+  const auto prior = marginalizer.marginalize(graph, all, full, {P(0), P(1)});
+  ASSERT_TRUE(prior);
+  EXPECT_EQ(prior->keys(), kept);
+  EXPECT_LT((prior->information().inverse() - full_covariance).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_CORRECT_FACTOR_JACOBIANS(*prior, values, 1e-6);
+}
+
+TEST(Marginalizer, SlidingPoseChainReproducesTheBatchSolution) {
+  testing::PoseGraphSpec spec;
+  spec.num_poses = 45;
+  spec.loop_every = 3;
+  auto problem = testing::makeHelixPoseGraph(spec);
+  Values batch = problem.initial;
+  CeresBackend batch_backend(tightOptions());
+  ASSERT_TRUE(batch_backend.solve(problem.graph, batch).usable);
+
+  FactorGraph window = problem.graph;
+  Values values = batch;
+  CeresBackend backend(tightOptions());
+  Marginalizer marginalizer;
+  std::mt19937 rng(9);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  double worst = 0.0;
+  for (int oldest = 0; oldest + 5 < spec.num_poses; ++oldest) {
+    marginalizer.marginalizeKeys(window, values, {X(oldest)});
+    // Perturb what is left and let the window find its way back.
+    for (int i = oldest + 1; i < spec.num_poses; ++i) {
+      const Pose3 pose = values.at<Pose3>(X(i));
+      const Eigen::Vector3d dp(gauss(rng), gauss(rng), gauss(rng));
+      const Eigen::Vector3d dr(gauss(rng), gauss(rng), gauss(rng));
+      values.update(X(i), Pose3(pose.rotation * so3::exp(0.01 * dr), pose.translation + 0.05 * dp));
+    }
+    ASSERT_TRUE(backend.solve(window, values).usable);
+    for (int i = oldest + 1; i < spec.num_poses; ++i) {
+      const Pose3 a = values.at<Pose3>(X(i)), b = batch.at<Pose3>(X(i));
+      worst = std::max(worst, (a.translation - b.translation).norm());
+      worst = std::max(worst, a.rotation.angularDistance(b.rotation));
+    }
+  }
+  std::cout << "worst deviation from batch over the slide: " << worst << "\n";
+  EXPECT_LT(worst, 1e-6);
+  EXPECT_EQ(window.factorsOfKind("marginalization_prior").size(), 1u);
+}
+
+TEST(Marginalizer, PriorJacobiansOnPosesAreExactAwayFromTheLinearizationPoint) {
+  testing::PoseGraphSpec spec;
+  spec.num_poses = 12;
+  auto problem = testing::makeHelixPoseGraph(spec);
+  Values values = problem.initial;
+  Marginalizer marginalizer;
+  FactorHandle handle;
+  ASSERT_TRUE(marginalizer.marginalizeKeys(problem.graph, values, {X(0), X(1)}, &handle));
+  const auto& prior = *problem.graph.at(handle);
+  EXPECT_EQ(prior.keys(), (std::vector<Key>{X(2)}));
+  std::mt19937 rng(4);
+  for (int trial = 0; trial < 10; ++trial) {
+    Values moved = values;
+    moved.retract(X(2), 0.3 * Eigen::VectorXd::Random(6));
+    EXPECT_CORRECT_FACTOR_JACOBIANS(prior, moved, 1e-6);
+  }
+}
+
+}  // namespace
+}  // namespace vipsodom

@@ -40,6 +40,23 @@ double intersectionOfHulls(const std::vector<cv::Point2f>& a, const std::vector<
   return area > 0.0f ? static_cast<double>(area) : 0.0;
 }
 
+// Disjoint axis-aligned bounding boxes mean no overlap: the common case in a cost matrix
+// (most track/detection pairs are far apart) skips the hull computations.
+bool boundingBoxesDisjoint(const std::vector<Eigen::Vector2d>& a,
+                           const std::vector<Eigen::Vector2d>& b) {
+  if (a.empty() || b.empty()) return true;
+  Eigen::Vector2d a_min = a[0], a_max = a[0], b_min = b[0], b_max = b[0];
+  for (const auto& p : a) {
+    a_min = a_min.cwiseMin(p);
+    a_max = a_max.cwiseMax(p);
+  }
+  for (const auto& p : b) {
+    b_min = b_min.cwiseMin(p);
+    b_max = b_max.cwiseMax(p);
+  }
+  return (a_max.array() <= b_min.array()).any() || (b_max.array() <= a_min.array()).any();
+}
+
 std::vector<Eigen::Vector2d> cornersOf(const MetricSlot& slot) {
   return {slot.corners.begin(), slot.corners.end()};
 }
@@ -58,12 +75,14 @@ double polygonArea(const std::vector<Eigen::Vector2d>& polygon) {
 
 double convexIntersectionArea(const std::vector<Eigen::Vector2d>& a,
                               const std::vector<Eigen::Vector2d>& b) {
+  if (boundingBoxesDisjoint(a, b)) return 0.0;
   const Eigen::Vector2d origin = meanPoint(a, b);
   return intersectionOfHulls(convexHullAround(a, origin), convexHullAround(b, origin));
 }
 
 double convexPolygonIoU(const std::vector<Eigen::Vector2d>& a,
                         const std::vector<Eigen::Vector2d>& b) {
+  if (boundingBoxesDisjoint(a, b)) return 0.0;
   const Eigen::Vector2d origin = meanPoint(a, b);
   const std::vector<cv::Point2f> hull_a = convexHullAround(a, origin);
   const std::vector<cv::Point2f> hull_b = convexHullAround(b, origin);

@@ -201,9 +201,16 @@ StampedPose Similarity3::apply(const StampedPose& pose) const {
 }
 
 Trajectory Similarity3::apply(const Trajectory& trajectory) const {
+  const Eigen::Quaterniond q_R(R);  // converted once, not per pose
   Trajectory out;
   out.reserve(trajectory.size());
-  for (const auto& pose : trajectory) out.push_back(apply(pose));
+  for (const auto& pose : trajectory) {
+    StampedPose moved;
+    moved.t = pose.t;
+    moved.p = apply(pose.p);
+    moved.q = (q_R * pose.q).normalized();
+    out.push_back(moved);
+  }
   return out;
 }
 
@@ -347,8 +354,12 @@ EvaluationResult evaluateTrajectory(const Trajectory& gt, const Trajectory& est,
         << " s)";
     throw std::invalid_argument(msg.str());
   }
+  const std::size_t pairs = result.association.size();
   Trajectory est_associated;
-  for (std::size_t k = 0; k < result.association.size(); ++k) {
+  est_associated.reserve(pairs);
+  result.gt_associated.reserve(pairs);
+  result.ate_errors.reserve(pairs);
+  for (std::size_t k = 0; k < pairs; ++k) {
     result.gt_associated.push_back(gt[result.association.gt_index[k]]);
     est_associated.push_back(est[result.association.est_index[k]]);
   }
@@ -356,6 +367,7 @@ EvaluationResult evaluateTrajectory(const Trajectory& gt, const Trajectory& est,
   result.est_aligned = result.alignment.apply(est_associated);
 
   std::vector<double> rotation_errors_deg;
+  rotation_errors_deg.reserve(pairs);
   for (std::size_t k = 0; k < result.gt_associated.size(); ++k) {
     const auto& g = result.gt_associated[k];
     const auto& e = result.est_aligned[k];

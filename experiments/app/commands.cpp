@@ -7,12 +7,14 @@ namespace vipsodom::cli {
 CliCommand makeSelfcheckCommand();
 CliCommand makeSimulateCommand();
 CliCommand makeEvalCommand();
+CliCommand makeTableCommand();
 
 const std::vector<CliCommand>& allCommands() {
   static const std::vector<CliCommand> commands = {
       makeSelfcheckCommand(),
       makeSimulateCommand(),
       makeEvalCommand(),
+      makeTableCommand(),
   };
   return commands;
 }

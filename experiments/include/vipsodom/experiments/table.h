@@ -1,0 +1,132 @@
+// RMSE tables in the paper's layouts, from a results tree (results_tree.h).
+//
+// Rows: one per (lot, trajectory) in the paper's order — each maneuver with lot1 "(#1)" then
+// lot2 "(#2)" — grouped into Short-distance (the seven parking maneuvers), Long-distance
+// (round) and Other (any trajectory the paper does not have), each group followed by its mean,
+// then the overall mean over all trajectory rows. Only rows with at least one run appear.
+//
+// Cells: the ATE RMSE (metrics.json "ate_rmse", metres) averaged over the seeds of the run,
+// optionally ± the sample standard deviation over seeds (n-1; shown when ≥ 2 seeds succeeded).
+// A run whose seeds all failed shows "fail"; if only some seeds failed the mean is over the
+// successful ones and marked ‡. Means (group and overall) average the rows that have a value;
+// rows that failed or have no run are left out and the mean is marked †. Per-trajectory cells
+// have 2 decimals, means 3, as in the paper. In each row the best value (compared as printed)
+// is bold and the second underlined — ties share the rank, and "second" means one better value
+// exists (competition ranking, as the paper marks ties); the second is marked only when at
+// least three columns compete.
+//
+// Column mapping (layoutSpec; the first method folder with runs for a row feeds the cell):
+//   main        sweep main:        ekf | aloam | visslam | vins | vips
+//   ablation    sweep ablation:    vins | vips_front | vips_back | vips
+//   sensitivity sweep sensitivity: for vins and vips: frontend.max_features N ∈ {50,110,200}
+//               at K = 10, and backend.window_size K ∈ {7,10,13} at N = 110, each with the
+//               sample std across its three settings ("Std.", the ranked columns). Folders
+//               <method>@frontend.max_features=<N> and <method>@backend.window_size=<K>; the
+//               shared default setting (N = 110, K = 10) may also be stored as the plain
+//               <method> folder or with both keys.
+//   association sweep association: vips_hardmatch (hard match) | vips (SORT)
+//   reweighting sweep reweighting: vips_noreweight (without) | vips (with)
+// Columns without any run are dropped (and named in a note); with compare-paper the paper's
+// number for the same row and method follows each column ("(paper)"), kept even when ours has
+// no runs; paper means not published are computed the same way from its per-row numbers.
+//
+// Caption: what is measured, the sweep, the seeds and the alignment read from the runs'
+// metrics (a mix of alignments is stated as such and noted).
+#pragma once
+
+#include <limits>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "vipsodom/experiments/paper_tables.h"
+#include "vipsodom/experiments/results_tree.h"
+
+namespace vipsodom::experiments {
+
+enum class TableLayout { kMain, kAblation, kSensitivity, kAssociation, kReweighting };
+// "main" | "ablation" | "sensitivity" | "association" | "reweighting"; throws listing them.
+TableLayout parseTableLayout(const std::string& name);
+std::string toString(TableLayout layout);
+
+enum class TableFormat { kMarkdown, kLatex, kCsv };
+// "md" | "latex" | "csv"; throws listing them.
+TableFormat parseTableFormat(const std::string& name);
+
+struct ColumnSpec {
+  std::string header;                // "VINS", "N=50", "Std."
+  std::string group;                 // spanning header ("VINS: feature points N (K = 10)")
+  std::vector<std::string> folders;  // method folders, in order of preference
+  std::string paper_column;          // column of the paper's table, "" for none
+  std::vector<int> std_of;           // non-empty: sample std across these columns (indices)
+  int rank_group = 0;                // columns ranked together; -1 = not ranked
+};
+
+struct LayoutSpec {
+  TableLayout layout = TableLayout::kMain;
+  std::string default_sweep;
+  std::string paper_table;  // name in loadPaperTables()
+  std::string what;         // first words of the caption
+  std::vector<ColumnSpec> columns;
+};
+const LayoutSpec& layoutSpec(TableLayout layout);
+
+struct TableOptions {
+  TableLayout layout = TableLayout::kMain;
+  std::string sweep;  // empty: the layout's default sweep
+  bool show_std = false;
+  bool compare_paper = false;
+};
+
+struct TableCell {
+  enum class Kind { kValue, kFail, kMissing };
+  Kind kind = Kind::kMissing;
+  double value = std::numeric_limits<double>::quiet_NaN();
+  double seed_std = std::numeric_limits<double>::quiet_NaN();  // NaN unless ≥ 2 seeds ok
+  int seeds_ok = 0;
+  int seeds_failed = 0;
+  bool mean_excludes_rows = false;  // †: a mean that left out failed/missing rows
+  int rank = 0;                     // 1 = bold, 2 = underlined, 0 = plain
+};
+
+struct TableColumn {
+  std::string header;
+  std::string group;
+  bool from_paper = false;
+  bool std_across = false;
+  int rank_group = -1;
+};
+
+enum class RowKind { kTrajectory, kGroupMean, kOverallMean };
+struct TableRow {
+  RowKind kind = RowKind::kTrajectory;
+  std::string group;            // "Short-distance", "Long-distance", "Other", "Overall"
+  std::string label;            // "straight 0deg (#1)" or "Mean"
+  std::string lot, trajectory;  // trajectory rows only
+  std::vector<TableCell> cells;
+};
+
+struct Table {
+  TableLayout layout = TableLayout::kMain;
+  std::string caption;
+  std::vector<TableColumn> columns;
+  std::vector<TableRow> rows;
+  std::vector<std::string> notes;  // footnotes, plain text (markers † ‡ as UTF-8)
+  bool show_std = false;
+};
+
+// Builds the table of `options.layout` from the completed runs of the scan. `paper` (from
+// loadPaperTables) is required when options.compare_paper. Throws std::runtime_error when
+// the sweep has no run for any column of the layout (naming the sweep and the folders).
+Table buildTable(const ResultsScan& scan, const TableOptions& options,
+                 const std::map<std::string, PaperTable>* paper = nullptr);
+
+std::string renderTable(const Table& table, TableFormat format);
+std::string renderMarkdown(const Table& table);
+std::string renderLatex(const Table& table);  // booktabs; needs \usepackage{booktabs}
+std::string renderCsv(const Table& table);    // plain values, no markup or notes
+
+// Sample standard deviation (n-1); NaN for fewer than two values.
+double sampleStd(const std::vector<double>& values);
+
+}  // namespace vipsodom::experiments

@@ -1,0 +1,39 @@
+// Marking points (the T/L/cross junctions of painted lines that mark slot entrances) from
+// the marking-line segments: pairs of non-parallel segments whose centre lines meet inside
+// or at the end of both, with the junction refined to sub-pixel accuracy on the paint.
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+#include <string>
+#include <vector>
+
+#include "vipsodom/perception/marking_lines.h"
+#include "vipsodom/perception/slot_detector.h"
+
+namespace vipsodom::perception {
+
+struct MarkingPointOptions {
+  double min_junction_angle_deg = 30.0;
+  // The junction counts as at a segment's end when it is this close to the end point, and
+  // may lie beyond the end by at most max_gap_m (paint junctions are often broken).
+  double end_tolerance_m = 0.20;
+  double max_gap_m = 0.35;
+  // Lengths (from the junction) that give full confidence to the longest and the shortest
+  // branch; shorter branches lower it.
+  double full_long_branch_m = 1.5;
+  double full_short_branch_m = 0.45;
+  // Relative contrast that gives full confidence.
+  double full_contrast = 0.35;
+  // Junctions closer than this are one marking point (the most confident is kept).
+  double nms_radius_m = 0.30;
+  // Half size of the window used for the sub-pixel refit of the two lines.
+  double refine_window_m = 0.6;
+
+  static MarkingPointOptions fromYaml(const YAML::Node& node, const std::string& context);
+};
+
+std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment>& segments,
+                                            const MarkingImages& images, double metres_per_pixel,
+                                            const MarkingPointOptions& options);
+
+}  // namespace vipsodom::perception

@@ -1,0 +1,98 @@
+// The default, classical parking-slot detector (no learned weights):
+//   1. marking lines: top-hat + relative-contrast threshold, thinning, Hough segments;
+//   2. marking points: T/L/cross junctions of those lines, refined to sub-pixel;
+//   3. slots: pairs of marking points whose distance fits an entrance-width prior
+//      (perpendicular/angled ~2.5 m, parallel ~6 m), with no third marking point between
+//      them, whose separating lines leave both points towards the same side (the depth
+//      direction; its angle to the entrance gives the type);
+//   4. occupancy from the texture inside the slot, visibility per corner.
+// All sizes are in metres and converted with the image scale, so any BEV resolution works.
+//
+// YAML (every key optional):
+//   detector:
+//     type: classical
+//     confidence_threshold: 0.5
+//     lines:  {tophat_size_m: 0.45, ...}        # MarkingLineOptions
+//     points: {min_junction_angle_deg: 30, ...} # MarkingPointOptions
+//     slots:  {perpendicular_min_entrance_m: 1.9, ...}  # SlotInferenceOptions
+#pragma once
+
+#include <yaml-cpp/yaml.h>
+#include <string>
+
+#include "vipsodom/perception/marking_lines.h"
+#include "vipsodom/perception/marking_points.h"
+#include "vipsodom/perception/slot_detector.h"
+
+namespace vipsodom::perception {
+
+struct SlotInferenceOptions {
+  // Entrance widths accepted for perpendicular/angled slots (measured perpendicular to the
+  // depth direction) and for parallel slots.
+  double perpendicular_min_entrance_m = 1.9;
+  double perpendicular_max_entrance_m = 3.6;
+  double parallel_min_entrance_m = 4.5;
+  double parallel_max_entrance_m = 7.5;
+  // Depth of the far corners (they are rarely visible in a BEV).
+  double perpendicular_depth_m = 5.0;
+  double parallel_depth_m = 2.5;
+  // Depth directions within this of 90 deg to the entrance make a right-angle slot.
+  double right_angle_tolerance_deg = 12.0;
+  // Slots whose depth direction is closer to the entrance than this are rejected.
+  double min_slot_angle_deg = 30.0;
+  // The two separating lines must agree in direction to within this.
+  double max_depth_disagreement_deg = 20.0;
+  // A third marking point closer than this to the entrance segment suppresses the pair.
+  double third_point_distance_m = 0.4;
+  // Occupancy: mean gradient magnitude inside the slot (grey levels per pixel, paint
+  // excluded) above which it is occupied; below occupied_fraction of the slot visible
+  // it is unknown.
+  double occupied_gradient = 9.0;
+  double min_visible_fraction = 0.3;
+  // Slot context: points down to this confidence are paired into slots; a point that is an
+  // entrance corner of a slot gains paired_point_bonus, one that is not is scaled by
+  // unpaired_point_factor (texture junctions rarely form slot-shaped pairs).
+  double pairing_min_point_confidence = 0.3;
+  double paired_point_bonus = 0.3;
+  double unpaired_point_factor = 0.85;
+
+  static SlotInferenceOptions fromYaml(const YAML::Node& node, const std::string& context);
+};
+
+struct ClassicalSlotDetectorOptions {
+  double confidence_threshold = 0.5;
+  MarkingLineOptions lines;
+  MarkingPointOptions points;
+  SlotInferenceOptions slots;
+
+  static ClassicalSlotDetectorOptions fromYaml(const YAML::Node& node, const std::string& context);
+};
+
+class ClassicalSlotDetector : public SlotDetector {
+ public:
+  explicit ClassicalSlotDetector(ClassicalSlotDetectorOptions options = {});
+  std::string type() const override { return "classical"; }
+  const ClassicalSlotDetectorOptions& options() const { return options_; }
+
+  // The marking-line segments of the last stages, for inspection and drawing.
+  std::vector<MarkingLineSegment> detectLines(const cv::Mat& bev_image,
+                                              double metres_per_pixel) const;
+
+ protected:
+  SlotDetectionResult detectCandidates(const cv::Mat& bev_image,
+                                       double metres_per_pixel) const override;
+
+ private:
+  ClassicalSlotDetectorOptions options_;
+};
+
+// Slot inference from marking points (stage 3-4), exposed for tests. `points` should be the
+// confident ones; `images` supplies the appearance for occupancy and visibility.
+// If `slots_per_point` is given it receives, per input point, the number of returned slots
+// that use it as an entrance corner.
+std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
+                                      const MarkingImages& images, double metres_per_pixel,
+                                      const SlotInferenceOptions& options,
+                                      std::vector<int>* slots_per_point = nullptr);
+
+}  // namespace vipsodom::perception

@@ -1,0 +1,299 @@
+#include "vipsodom/perception/marking_lines.h"
+
+#include <algorithm>
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <stdexcept>
+
+#include "slot_detector_yaml_util.h"
+
+namespace vipsodom::perception {
+
+MarkingLineOptions MarkingLineOptions::fromYaml(const YAML::Node& node,
+                                                const std::string& context) {
+  MarkingLineOptions o;
+  detail::readNumericOptions(node, context,
+                             {{"ground_window_m", &o.ground_window_m},
+                              {"min_relative_contrast", &o.min_relative_contrast},
+                              {"min_absolute_contrast", &o.min_absolute_contrast},
+                              {"min_line_width_m", &o.min_line_width_m},
+                              {"max_line_width_m", &o.max_line_width_m},
+                              {"min_segment_length_m", &o.min_segment_length_m},
+                              {"max_line_gap_m", &o.max_line_gap_m},
+                              {"merge_angle_deg", &o.merge_angle_deg},
+                              {"merge_offset_m", &o.merge_offset_m},
+                              {"merge_gap_m", &o.merge_gap_m},
+                              {"min_coverage", &o.min_coverage}});
+  return o;
+}
+
+namespace {
+
+int oddSize(double size_px) {
+  return std::max(3, 2 * static_cast<int>(std::lround(size_px / 2)) + 1);
+}
+
+// One Zhang-Suen sub-iteration; returns whether a pixel was removed. `img` holds 0/1.
+bool thinningPass(cv::Mat& img, int pass) {
+  cv::Mat marker = cv::Mat::zeros(img.size(), CV_8U);
+  for (int y = 1; y < img.rows - 1; ++y) {
+    const uchar* above = img.ptr<uchar>(y - 1);
+    const uchar* row = img.ptr<uchar>(y);
+    const uchar* below = img.ptr<uchar>(y + 1);
+    for (int x = 1; x < img.cols - 1; ++x) {
+      if (!row[x]) continue;
+      // Neighbours clockwise from north: p2..p9.
+      const int p2 = above[x], p3 = above[x + 1], p4 = row[x + 1], p5 = below[x + 1];
+      const int p6 = below[x], p7 = below[x - 1], p8 = row[x - 1], p9 = above[x - 1];
+      const int neighbours = p2 + p3 + p4 + p5 + p6 + p7 + p8 + p9;
+      if (neighbours < 2 || neighbours > 6) continue;
+      const int transitions = (!p2 && p3) + (!p3 && p4) + (!p4 && p5) + (!p5 && p6) + (!p6 && p7) +
+                              (!p7 && p8) + (!p8 && p9) + (!p9 && p2);
+      if (transitions != 1) continue;
+      const bool remove = pass == 0 ? (p2 * p4 * p6 == 0 && p4 * p6 * p8 == 0)
+                                    : (p2 * p4 * p8 == 0 && p2 * p6 * p8 == 0);
+      if (remove) marker.at<uchar>(y, x) = 1;
+    }
+  }
+  img &= ~marker;
+  return cv::countNonZero(marker) > 0;
+}
+
+struct WorkingSegment {
+  Eigen::Vector2d p0, p1;
+  double weight;  // length, for weighted merging
+};
+
+// Merges collinear, overlapping or nearly touching pieces (Hough returns many per stroke).
+std::vector<WorkingSegment> mergeCollinear(std::vector<WorkingSegment> segments,
+                                           double max_angle_rad, double max_offset_px,
+                                           double max_gap_px) {
+  bool merged_any = true;
+  while (merged_any) {
+    merged_any = false;
+    std::sort(segments.begin(), segments.end(),
+              [](const WorkingSegment& a, const WorkingSegment& b) { return a.weight > b.weight; });
+    std::vector<WorkingSegment> out;
+    for (const WorkingSegment& s : segments) {
+      bool absorbed = false;
+      for (WorkingSegment& m : out) {
+        const Eigen::Vector2d dm = (m.p1 - m.p0).normalized();
+        const Eigen::Vector2d ds = (s.p1 - s.p0).normalized();
+        if (std::abs(dm.x() * ds.y() - dm.y() * ds.x()) > std::sin(max_angle_rad)) continue;
+        const Eigen::Vector2d nm(-dm.y(), dm.x());
+        if (std::abs(nm.dot(s.p0 - m.p0)) > max_offset_px ||
+            std::abs(nm.dot(s.p1 - m.p0)) > max_offset_px)
+          continue;
+        const double m_len = (m.p1 - m.p0).norm();
+        const double t0 = dm.dot(s.p0 - m.p0), t1 = dm.dot(s.p1 - m.p0);
+        const double lo = std::min(t0, t1), hi = std::max(t0, t1);
+        if (lo > m_len + max_gap_px || hi < -max_gap_px) continue;
+        // Weighted line through both: direction from the heavier one, offset averaged.
+        const double w = m.weight + s.weight;
+        const Eigen::Vector2d centre_s = 0.5 * (s.p0 + s.p1);
+        const Eigen::Vector2d dir =
+            (m.weight * dm + s.weight * (ds.dot(dm) < 0 ? -ds : ds)).normalized();
+        const Eigen::Vector2d normal(-dir.y(), dir.x());
+        const double offset = (m.weight * normal.dot(m.p0) + s.weight * normal.dot(centre_s)) / w;
+        double t_min = std::min({dir.dot(m.p0), dir.dot(m.p1), dir.dot(s.p0), dir.dot(s.p1)});
+        double t_max = std::max({dir.dot(m.p0), dir.dot(m.p1), dir.dot(s.p0), dir.dot(s.p1)});
+        m.p0 = t_min * dir + offset * normal;
+        m.p1 = t_max * dir + offset * normal;
+        m.weight = w;
+        absorbed = true;
+        merged_any = true;
+        break;
+      }
+      if (!absorbed) out.push_back(s);
+    }
+    segments = std::move(out);
+  }
+  return segments;
+}
+
+// Least-squares centre line of the stroke pixels around a segment, weighted by contrast;
+// gives sub-pixel centre lines and fixes the offset bias of the discrete skeleton.
+bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegment& seg) {
+  const Eigen::Vector2d dir = seg.direction();
+  const Eigen::Vector2d normal(-dir.y(), dir.x());
+  const double len = seg.length();
+  const int x0 =
+      std::max(0, static_cast<int>(std::floor(std::min(seg.p0.x(), seg.p1.x()) - band_px)));
+  const int x1 = std::min(images.mask.cols - 1,
+                          static_cast<int>(std::ceil(std::max(seg.p0.x(), seg.p1.x()) + band_px)));
+  const int y0 =
+      std::max(0, static_cast<int>(std::floor(std::min(seg.p0.y(), seg.p1.y()) - band_px)));
+  const int y1 = std::min(images.mask.rows - 1,
+                          static_cast<int>(std::ceil(std::max(seg.p0.y(), seg.p1.y()) + band_px)));
+  double sw = 0, st = 0, sn = 0, stt = 0, stn = 0, contrast = 0;
+  int count = 0;
+  for (int y = y0; y <= y1; ++y) {
+    const uchar* m = images.mask.ptr<uchar>(y);
+    const float* r = images.relative.ptr<float>(y);
+    for (int x = x0; x <= x1; ++x) {
+      if (!m[x]) continue;
+      const Eigen::Vector2d d = Eigen::Vector2d(x, y) - seg.p0;
+      const double t = d.dot(dir), n = d.dot(normal);
+      if (t < 0 || t > len || std::abs(n) > band_px) continue;
+      const double w = std::max(1e-3, static_cast<double>(r[x]));
+      sw += w;
+      st += w * t;
+      sn += w * n;
+      stt += w * t * t;
+      stn += w * t * n;
+      contrast += r[x];
+      ++count;
+    }
+  }
+  if (count < 3 || len < 1.0) return false;
+  // n = a + b t, weighted least squares.
+  const double var_t = stt / sw - (st / sw) * (st / sw);
+  double b = 0.0;
+  if (var_t > 1e-6) b = (stn / sw - (st / sw) * (sn / sw)) / var_t;
+  const double a = sn / sw - b * st / sw;
+  const Eigen::Vector2d q0 = seg.p0 + a * normal;
+  const Eigen::Vector2d q1 = seg.p0 + len * dir + (a + b * len) * normal;
+  seg.p0 = q0;
+  seg.p1 = q1;
+  seg.width_px = count / len;
+  seg.relative_contrast = contrast / count;
+  // Fraction of the centre line on paint: a real stroke is continuous, a line that Hough
+  // assembled from texture (grass, gravel, bricks) is not.
+  const Eigen::Vector2d new_dir = seg.direction();
+  const Eigen::Vector2d new_normal(-new_dir.y(), new_dir.x());
+  int on_paint = 0, samples = 0;
+  for (double t = 0.0; t <= seg.length(); t += 1.0, ++samples) {
+    bool hit = false;
+    for (double off : {0.0, -1.5, 1.5}) {
+      const Eigen::Vector2d p = seg.p0 + t * new_dir + off * new_normal;
+      const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+      if (x >= 0 && y >= 0 && x < images.mask.cols && y < images.mask.rows &&
+          images.mask.at<uchar>(y, x))
+        hit = true;
+    }
+    on_paint += hit;
+  }
+  seg.coverage = samples > 0 ? static_cast<double>(on_paint) / samples : 0.0;
+  return true;
+}
+
+}  // namespace
+
+cv::Mat thinBinaryMask(const cv::Mat& mask) {
+  if (mask.type() != CV_8U) throw std::invalid_argument("thinBinaryMask: expected a CV_8U mask");
+  cv::Mat img;
+  cv::threshold(mask, img, 0, 1, cv::THRESH_BINARY);
+  // Clear the border so the 3x3 neighbourhood is always inside.
+  img.row(0).setTo(0);
+  img.row(img.rows - 1).setTo(0);
+  img.col(0).setTo(0);
+  img.col(img.cols - 1).setTo(0);
+  bool changed = true;
+  while (changed) {
+    changed = thinningPass(img, 0);
+    changed = thinningPass(img, 1) || changed;
+  }
+  return img * 255;
+}
+
+MarkingImages extractMarkingImages(const cv::Mat& bev_image, double metres_per_pixel,
+                                   const MarkingLineOptions& options) {
+  MarkingImages out;
+  cv::Mat valid_color;
+  if (bev_image.channels() == 3) {
+    cv::cvtColor(bev_image, out.gray, cv::COLOR_BGR2GRAY);
+    cv::Mat max_channel;
+    cv::Mat channels[3];
+    cv::split(bev_image, channels);
+    cv::max(channels[0], channels[1], max_channel);
+    cv::max(max_channel, channels[2], max_channel);
+    valid_color = max_channel;
+  } else if (bev_image.channels() == 1) {
+    out.gray = bev_image.clone();
+    valid_color = out.gray;
+  } else {
+    throw std::invalid_argument("slot detector: expected a grey or BGR image, got " +
+                                std::to_string(bev_image.channels()) + " channels");
+  }
+  if (out.gray.depth() != CV_8U)
+    throw std::invalid_argument("slot detector: expected an 8-bit image");
+  // The ego vehicle and the area outside the cameras' view are black in a stitched BEV;
+  // their borders must not become markings.
+  cv::threshold(valid_color, out.valid, 8, 255, cv::THRESH_BINARY);
+  const int border = oddSize(0.1 / metres_per_pixel);
+  cv::erode(out.valid, out.valid,
+            cv::getStructuringElement(cv::MORPH_RECT, cv::Size(border, border)));
+
+  cv::Mat gray_f;
+  out.gray.convertTo(gray_f, CV_32F);
+  cv::GaussianBlur(gray_f, gray_f, cv::Size(0, 0), std::max(0.7, 0.012 / metres_per_pixel));
+  // Ground brightness: a median over a window several line widths wide, so that paint
+  // (a minority of the window even at junctions) and ground texture do not bias it. The
+  // black area is filled with the typical ground value so that it does not darken it.
+  const int k = oddSize(options.ground_window_m / metres_per_pixel);
+  cv::Mat gray_smooth;
+  gray_f.convertTo(gray_smooth, CV_8U);
+  const double fill = cv::mean(out.gray, out.valid)[0];
+  gray_smooth.setTo(cv::Scalar(fill), ~out.valid);
+  cv::Mat ground8;
+  cv::medianBlur(gray_smooth, ground8, k);
+  cv::Mat ground;
+  ground8.convertTo(ground, CV_32F);
+  ground.setTo(0.0f, ~out.valid);
+  out.tophat = gray_f - ground;
+  cv::max(out.tophat, 0.0, out.tophat);
+  out.tophat.setTo(0.0f, ~out.valid);
+  out.relative = out.tophat / (ground + 20.0f);
+
+  cv::Mat strong =
+      (out.relative > options.min_relative_contrast) & (out.tophat > options.min_absolute_contrast);
+  strong &= out.valid;
+  // Remove speckle narrower than a thin line.
+  const int speckle =
+      std::max(1, static_cast<int>(std::lround(options.min_line_width_m / metres_per_pixel)));
+  if (speckle >= 2) {
+    cv::morphologyEx(strong, strong, cv::MORPH_OPEN,
+                     cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(speckle, speckle)));
+  }
+  out.mask = strong;
+  return out;
+}
+
+std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
+                                                    double metres_per_pixel,
+                                                    const MarkingLineOptions& options) {
+  const double px = 1.0 / metres_per_pixel;
+  // Hough on the one-pixel centre lines: on the full strokes it would also return the
+  // slanted chords across every wide stroke.
+  const cv::Mat skeleton = thinBinaryMask(images.mask);
+  std::vector<cv::Vec4i> raw;
+  const double min_len = options.min_segment_length_m * px;
+  cv::HoughLinesP(skeleton, raw, 1.0, CV_PI / 180.0, std::max(8, static_cast<int>(min_len * 0.5)),
+                  min_len * 0.6, options.max_line_gap_m * px);
+  std::vector<WorkingSegment> pieces;
+  for (const cv::Vec4i& l : raw) {
+    WorkingSegment s{Eigen::Vector2d(l[0], l[1]), Eigen::Vector2d(l[2], l[3]), 0.0};
+    s.weight = (s.p1 - s.p0).norm();
+    pieces.push_back(s);
+  }
+  pieces = mergeCollinear(std::move(pieces), options.merge_angle_deg * CV_PI / 180.0,
+                          options.merge_offset_m * px, options.merge_gap_m * px);
+
+  std::vector<MarkingLineSegment> segments;
+  const double band = 0.5 * options.max_line_width_m * px + 1.0;
+  for (const WorkingSegment& piece : pieces) {
+    MarkingLineSegment seg;
+    seg.p0 = piece.p0;
+    seg.p1 = piece.p1;
+    if (seg.length() < min_len) continue;
+    if (!refitSegment(images, band, seg)) continue;
+    if (seg.width_px < options.min_line_width_m * px ||
+        seg.width_px > options.max_line_width_m * px)
+      continue;
+    if (seg.coverage < options.min_coverage) continue;
+    segments.push_back(seg);
+  }
+  return segments;
+}
+
+}  // namespace vipsodom::perception

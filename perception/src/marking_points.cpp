@@ -1,0 +1,189 @@
+#include "vipsodom/perception/marking_points.h"
+
+#include <algorithm>
+#include <cmath>
+#include <optional>
+
+#include "slot_detector_yaml_util.h"
+
+namespace vipsodom::perception {
+
+MarkingPointOptions MarkingPointOptions::fromYaml(const YAML::Node& node,
+                                                  const std::string& context) {
+  MarkingPointOptions o;
+  detail::readNumericOptions(node, context,
+                             {{"min_junction_angle_deg", &o.min_junction_angle_deg},
+                              {"end_tolerance_m", &o.end_tolerance_m},
+                              {"max_gap_m", &o.max_gap_m},
+                              {"full_long_branch_m", &o.full_long_branch_m},
+                              {"full_short_branch_m", &o.full_short_branch_m},
+                              {"full_contrast", &o.full_contrast},
+                              {"nms_radius_m", &o.nms_radius_m},
+                              {"refine_window_m", &o.refine_window_m}});
+  return o;
+}
+
+namespace {
+
+double clamp01(double v) { return std::clamp(v, 0.0, 1.0); }
+
+struct Line {
+  Eigen::Vector2d point, dir;
+};
+
+std::optional<Eigen::Vector2d> intersect(const Line& a, const Line& b) {
+  const double det = a.dir.x() * (-b.dir.y()) - a.dir.y() * (-b.dir.x());
+  if (std::abs(det) < 1e-9) return std::nullopt;
+  const Eigen::Vector2d rhs = b.point - a.point;
+  const double t = (rhs.x() * (-b.dir.y()) - rhs.y() * (-b.dir.x())) / det;
+  return a.point + t * a.dir;
+}
+
+// Weighted principal line of the paint pixels near `line` within `window` of `centre`,
+// leaving out the pixels of the crossing line so that the junction does not pull it.
+std::optional<Line> refitLocally(const MarkingImages& images, const Line& line, double half_width,
+                                 const Line& other, double other_half_width,
+                                 const Eigen::Vector2d& centre, double window) {
+  const Eigen::Vector2d n(-line.dir.y(), line.dir.x());
+  const Eigen::Vector2d n_other(-other.dir.y(), other.dir.x());
+  const int x0 = std::max(0, static_cast<int>(centre.x() - window));
+  const int x1 = std::min(images.mask.cols - 1, static_cast<int>(centre.x() + window));
+  const int y0 = std::max(0, static_cast<int>(centre.y() - window));
+  const int y1 = std::min(images.mask.rows - 1, static_cast<int>(centre.y() + window));
+  double sw = 0;
+  Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  std::vector<std::pair<Eigen::Vector2d, double>> samples;
+  for (int y = y0; y <= y1; ++y) {
+    const uchar* m = images.mask.ptr<uchar>(y);
+    const float* r = images.relative.ptr<float>(y);
+    for (int x = x0; x <= x1; ++x) {
+      if (!m[x]) continue;
+      const Eigen::Vector2d p(x, y);
+      if (std::abs(n.dot(p - line.point)) > half_width) continue;
+      if (std::abs(n_other.dot(p - other.point)) < other_half_width) continue;
+      if (std::abs(line.dir.dot(p - centre)) > window) continue;
+      samples.emplace_back(p, std::max(1e-3, static_cast<double>(r[x])));
+    }
+  }
+  if (samples.size() < 6) return std::nullopt;
+  for (const auto& [p, w] : samples) {
+    mean += w * p;
+    sw += w;
+  }
+  mean /= sw;
+  for (const auto& [p, w] : samples) scatter += w * (p - mean) * (p - mean).transpose();
+  // Principal axis of the 2x2 scatter in closed form.
+  const double sxx = scatter(0, 0), syy = scatter(1, 1), sxy = scatter(0, 1);
+  const double half_trace = 0.5 * (sxx + syy);
+  const double root = std::sqrt(0.25 * (sxx - syy) * (sxx - syy) + sxy * sxy);
+  const double major = half_trace + root, minor = half_trace - root;
+  // A stub that is too short gives a poorly defined direction; keep the global one then.
+  if (major < 4.0 * std::max(minor, 1e-9)) return std::nullopt;
+  const double angle = 0.5 * std::atan2(2.0 * sxy, sxx - syy);
+  Eigen::Vector2d dir(std::cos(angle), std::sin(angle));
+  if (dir.dot(line.dir) < 0) dir = -dir;
+  if (dir.dot(line.dir) < std::cos(10.0 * M_PI / 180.0)) return std::nullopt;
+  return Line{mean, dir};
+}
+
+struct Side {
+  bool ok = false;
+  std::vector<std::pair<Eigen::Vector2d, double>> branches;  // direction, length
+};
+
+// Where the junction at parameter t lies on a segment of length len: the branches it has.
+Side branchesAt(double t, double len, const Eigen::Vector2d& dir, double end_tol, double gap) {
+  Side side;
+  if (t < -gap || t > len + gap) return side;
+  side.ok = true;
+  const bool near_start = t<end_tol, near_end = t> len - end_tol;
+  if (near_start && (!near_end || t < len - t)) {
+    side.branches.push_back({dir, len - t});
+  } else if (near_end) {
+    side.branches.push_back({-dir, t});
+  } else {
+    side.branches.push_back({dir, len - t});
+    side.branches.push_back({-dir, t});
+  }
+  return side;
+}
+
+}  // namespace
+
+std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment>& segments,
+                                            const MarkingImages& images, double metres_per_pixel,
+                                            const MarkingPointOptions& options) {
+  const double px = 1.0 / metres_per_pixel;
+  const double min_sin = std::sin(options.min_junction_angle_deg * M_PI / 180.0);
+  std::vector<MarkingPoint> candidates;
+  for (size_t i = 0; i < segments.size(); ++i) {
+    for (size_t j = i + 1; j < segments.size(); ++j) {
+      const MarkingLineSegment& a = segments[i];
+      const MarkingLineSegment& b = segments[j];
+      const Line la{a.p0, a.direction()}, lb{b.p0, b.direction()};
+      const double sin_angle = std::abs(la.dir.x() * lb.dir.y() - la.dir.y() * lb.dir.x());
+      if (sin_angle < min_sin) continue;
+      const auto p = intersect(la, lb);
+      if (!p) continue;
+      const Side sa = branchesAt(la.dir.dot(*p - a.p0), a.length(), la.dir,
+                                 options.end_tolerance_m * px, options.max_gap_m * px);
+      const Side sb = branchesAt(lb.dir.dot(*p - b.p0), b.length(), lb.dir,
+                                 options.end_tolerance_m * px, options.max_gap_m * px);
+      if (!sa.ok || !sb.ok) continue;
+      const int xi = static_cast<int>(std::lround(p->x())),
+                yi = static_cast<int>(std::lround(p->y()));
+      if (xi < 0 || yi < 0 || xi >= images.valid.cols || yi >= images.valid.rows ||
+          !images.valid.at<uchar>(yi, xi))
+        continue;
+
+      // Sub-pixel refinement on the paint around the junction.
+      Eigen::Vector2d position = *p;
+      const double window = options.refine_window_m * px;
+      const auto ra = refitLocally(images, la, 0.5 * a.width_px + 2.0, lb, 0.5 * b.width_px + 1.0,
+                                   position, window);
+      const auto rb = refitLocally(images, lb, 0.5 * b.width_px + 2.0, la, 0.5 * a.width_px + 1.0,
+                                   position, window);
+      const auto refined = intersect(ra ? *ra : la, rb ? *rb : lb);
+      if (refined && (*refined - position).norm() < 0.5 * std::max(a.width_px, b.width_px) + 2.0)
+        position = *refined;
+
+      MarkingPoint mp;
+      mp.position_px = position;
+      double longest = 0, shortest = 1e18;
+      for (const Side* s : {&sa, &sb}) {
+        for (const auto& [dir, len] : s->branches) {
+          mp.branch_directions.push_back(dir);
+          mp.branch_lengths_px.push_back(len);
+          longest = std::max(longest, len);
+          shortest = std::min(shortest, len);
+        }
+      }
+      const size_t n = mp.branch_directions.size();
+      mp.shape = n == 2   ? MarkingPointShape::kL
+                 : n == 3 ? MarkingPointShape::kT
+                          : MarkingPointShape::kCross;
+      const double c_len = clamp01(longest / (options.full_long_branch_m * px)) *
+                           clamp01(shortest / (options.full_short_branch_m * px));
+      const double c_contrast =
+          clamp01(std::min(a.relative_contrast, b.relative_contrast) / options.full_contrast);
+      const double c_angle = clamp01((sin_angle - min_sin) / (std::sin(M_PI / 4) - min_sin));
+      mp.confidence = std::sqrt(c_len) * std::sqrt(c_contrast) * std::sqrt(c_angle);
+      candidates.push_back(mp);
+    }
+  }
+  std::sort(candidates.begin(), candidates.end(), [](const MarkingPoint& a, const MarkingPoint& b) {
+    return a.confidence > b.confidence;
+  });
+  std::vector<MarkingPoint> kept;
+  const double nms = options.nms_radius_m * px;
+  for (const MarkingPoint& c : candidates) {
+    bool suppressed = false;
+    for (const MarkingPoint& k : kept)
+      if ((k.position_px - c.position_px).norm() < nms) suppressed = true;
+    if (!suppressed) kept.push_back(c);
+  }
+  return kept;
+}
+
+}  // namespace vipsodom::perception

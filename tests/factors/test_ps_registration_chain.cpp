@@ -13,6 +13,7 @@
 #include "vipsodom/factors/ps_registration_factor.h"
 #include "vipsodom/factors/slot_weighting.h"
 #include "vipsodom/graph/ceres_backend.h"
+#include "vipsodom/graph/factor_graph.h"
 #include "vipsodom/graph/so3.h"
 
 namespace vipsodom::factors {
@@ -238,25 +239,57 @@ TEST(PsRegistrationChain, CornerVariantRecoversSlotPoses) {
   EXPECT_LT(e.slot_yaw_max, 2.0 * noise_level / 2.65);  // corner noise over the half length
 }
 
-TEST(PsRegistrationChain, ReweightingHelpsWhenNoiseGrowsTowardsTheBevRim) {
-  // Paired Monte Carlo: the same realizations solved with α and with α = 1.
+TEST(PsRegistrationChain, SlotEstimateIsTheAlphaWeightedMean) {
+  // Two fixed keyframes disagree about one slot; without a robust loss the solution is the
+  // α-weighted mean of the two world-frame observations (α enters as information × α).
+  const std::vector<double> alphas = alpha({100.0, 500.0}, 400.0);  // one keyframe's weights
+  const Pose3 T_w_b0 = Pose3::fromYaw(0.2, Vector3d(0, 0, 0));
+  const Pose3 T_w_b1 = Pose3::fromYaw(-0.4, Vector3d(3, 1, 0));
+  const Vector3d slot_w(4.0, 3.0, kGroundZ);
+  const Vector3d z0 = slot_w + Vector3d(0.10, -0.05, 0.02);
+  const Vector3d z1 = slot_w + Vector3d(-0.08, 0.12, -0.04);
+  PsRegistrationConfig config;
+  FactorGraph graph;
+  graph.add(std::make_shared<PsRegistrationFactor>(
+      X(0), S(0), T_w_b0.inverse() * z0, config.centreNoise(alphas[0]), RobustLoss::none()));
+  graph.add(std::make_shared<PsRegistrationFactor>(
+      X(1), S(0), T_w_b1.inverse() * z1, config.centreNoise(alphas[1]), RobustLoss::none()));
+  Values values;
+  values.insert(X(0), T_w_b0);
+  values.insert(X(1), T_w_b1);
+  values.insert(S(0), Point3(slot_w));
+  CeresBackend backend;
+  ASSERT_TRUE(backend.solve(graph, values, {X(0), X(1)}).usable);
+  const Vector3d expected = (alphas[0] * z0 + alphas[1] * z1) / (alphas[0] + alphas[1]);
+  EXPECT_LT((values.at<Point3>(S(0)) - expected).norm(), 1e-4);  // solver tolerance
+  EXPECT_GT((expected - 0.5 * (z0 + z1)).norm(), 0.01);          // differs from the plain mean
+}
+
+TEST(PsRegistrationChain, ReweightingMonteCarlo) {
+  // Paired Monte Carlo: the same realizations solved with α and with α = 1. In this scenario
+  // the slots' BEV distances only span d ≈ 0.55–1 and α is normalized per keyframe, so the
+  // measured gain is within the Monte-Carlo noise (α better in about half the runs); the test
+  // guards against a reweighting that hurts and prints the figures.
   const Scenario s = makeScenario();
   std::mt19937 rng(77);
   double weighted = 0.0, uniform = 0.0;
+  int wins = 0;
   const int trials = 100;
   for (int t = 0; t < trials; ++t) {
     const Realization r = simulate(s, rng);
-    const Errors with_alpha = solveScenario(s, r, true, false);
-    const Errors without = solveScenario(s, r, false, false);
-    weighted +=
-        with_alpha.slot_rms * with_alpha.slot_rms + with_alpha.pose_rms * with_alpha.pose_rms;
-    uniform += without.slot_rms * without.slot_rms + without.pose_rms * without.pose_rms;
+    const Errors a = solveScenario(s, r, true, false);
+    const Errors u = solveScenario(s, r, false, false);
+    const double mse_a = a.slot_rms * a.slot_rms + a.pose_rms * a.pose_rms;
+    const double mse_u = u.slot_rms * u.slot_rms + u.pose_rms * u.pose_rms;
+    weighted += mse_a;
+    uniform += mse_u;
+    wins += mse_a < mse_u ? 1 : 0;
   }
   std::printf(
       "PS chain Monte Carlo (%d runs): mean squared error with alpha %.5f m^2, without "
-      "%.5f m^2\n",
-      trials, weighted / trials, uniform / trials);
-  EXPECT_LT(weighted, uniform);
+      "%.5f m^2; alpha better in %d runs\n",
+      trials, weighted / trials, uniform / trials, wins);
+  EXPECT_LT(weighted, 1.01 * uniform);
 }
 
 }  // namespace

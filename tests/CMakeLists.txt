@@ -52,3 +52,9 @@ if(VIPSODOM_BUILD_BENCH)
   add_custom_target(bench COMMAND vipsodom_bench DEPENDS vipsodom_bench
     COMMENT "Running the Google Benchmark suite" USES_TERMINAL)
 endif()
+
+# The exported package: install, then find_package(vipsodom) from an outside project.
+add_test(NAME package.find_package
+  COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package/check_find_package.sh ${PROJECT_BINARY_DIR}
+          ${PROJECT_SOURCE_DIR})
+set_tests_properties(package.find_package PROPERTIES TIMEOUT 600 RUN_SERIAL TRUE)

@@ -30,15 +30,14 @@ void BM_IncrementalResolve(benchmark::State& state) {
   vipsodom::Values values = problem.initial;
   vipsodom::CeresBackend backend;
   backend.solve(problem.graph, values);
-  const auto loops = problem.loop_closures;
+  auto loops = problem.loop_closures;  // handles change when a factor is re-added
   std::size_t next = 0;
   for (auto _ : state) {
     // Remove and re-add one loop closure, then re-solve the warm problem.
-    const auto handle = loops[next++ % loops.size()];
-    if (!problem.graph.contains(handle)) continue;
+    auto& handle = loops[next++ % loops.size()];
     auto factor = problem.graph.at(handle);
     problem.graph.remove(handle);
-    problem.graph.add(factor);
+    handle = problem.graph.add(factor);
     const auto summary = backend.solve(problem.graph, values);
     benchmark::DoNotOptimize(summary.final_cost);
   }

@@ -99,6 +99,19 @@ ImuWssPreintegration::ImuWssPreintegration(const ImuWssPreintegrationOptions& op
   repropagate(accel_bias, gyro_bias);
 }
 
+ImuWssPreintegration::ImuWssPreintegration(const ImuWssPreintegrationOptions& options, double t_i,
+                                           double t_j, const std::vector<ImuMeasurement>& imu,
+                                           const Vector3d& accel_bias, const Vector3d& gyro_bias)
+    : options_(options), t_i_(t_i), t_j_(t_j) {
+  if (options_.use_wss) {
+    throw std::invalid_argument(
+        "imu_wss preintegration: use_wss is on but no wheel-speed samples were given");
+  }
+  options_.noise.validate(false);
+  buildGrid(imu, {});
+  repropagate(accel_bias, gyro_bias);
+}
+
 void ImuWssPreintegration::buildGrid(const std::vector<ImuMeasurement>& imu,
                                      const std::vector<WheelVelocityMeasurement>& wheel) {
   if (!(t_j_ > t_i_)) {

@@ -108,6 +108,11 @@ class ImuWssPreintegration {
                        const std::vector<WheelVelocityMeasurement>& wheel,
                        const Eigen::Vector3d& accel_bias, const Eigen::Vector3d& gyro_bias);
 
+  // IMU only (options.use_wss must be false).
+  ImuWssPreintegration(const ImuWssPreintegrationOptions& options, double t_i, double t_j,
+                       const std::vector<ImuMeasurement>& imu, const Eigen::Vector3d& accel_bias,
+                       const Eigen::Vector3d& gyro_bias);
+
   // Integrates again from the stored samples at new linearization biases.
   void repropagate(const Eigen::Vector3d& accel_bias, const Eigen::Vector3d& gyro_bias);
   // Re-propagates when the estimate moved beyond options().threshold from the

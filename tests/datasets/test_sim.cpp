@@ -93,7 +93,9 @@ TEST(SimTrajectories, KinematicsAreSmoothAndWithinLimits) {
       const VehicleState s = tr.stateAt(t);
       EXPECT_LE(std::abs(s.accel), limits.max_accel) << what << " t=" << t;
       EXPECT_LE(std::abs(s.steering_angle), 40.0 * M_PI / 180.0) << what << " t=" << t;
-      if (t < 1.0) EXPECT_EQ(s.speed, 0.0) << what << ": must stand still for 1 s";
+      if (t < 1.0) {
+        EXPECT_EQ(s.speed, 0.0) << what << ": must stand still for 1 s";
+      }
       // Velocity is the integral of acceleration (no steps): compare with the trapezoid.
       EXPECT_NEAR(s.speed - prev.speed, 0.5 * (s.accel + prev.accel) * 0.01, 1e-4) << what;
       EXPECT_NEAR(wrapAngleForTest(s.pose.yaw - prev.pose.yaw),
@@ -140,12 +142,15 @@ TEST(SimTrajectories, ParkingManeuversEndInsideTheirTargetSlot) {
       EXPECT_GE(p.trajectory.segments().size(), 3u) << what << ": multi-segment";
       EXPECT_EQ(p.trajectory.segments()[1].direction, -1) << what;
     }
-    // The start pose is in an aisle, not inside any slot.
+    // The start pose is in an aisle, not inside any slot (except the vacant stall ahead of a
+    // parallel slot, which short recordings start beside).
     const Pose2 s = p.trajectory.stateAt(0.0).pose;
+    const std::set<int> free(p.keep_vacant.begin(), p.keep_vacant.end());
     for (const WorldSlot& other : layout.slots)
-      EXPECT_FALSE(insidePolygon(other.corners,
-                                 s.p + 1.45 * Eigen::Vector2d(std::cos(s.yaw), std::sin(s.yaw))))
-          << what << " starts in slot " << other.id;
+      if (!free.count(other.id))
+        EXPECT_FALSE(insidePolygon(other.corners,
+                                   s.p + 1.45 * Eigen::Vector2d(std::cos(s.yaw), std::sin(s.yaw))))
+            << what << " starts in slot " << other.id;
   }
 }
 
@@ -339,7 +344,7 @@ TEST(SimSensors, FeaturesReprojectFromTheirLandmarksWithinNoise) {
   EXPECT_GT(mean_length, 5.0);
   EXPECT_LT(mean_length, 60.0);
   const double per_frame = static_cast<double>(d.features.size()) / d.camera_frame_times.size();
-  EXPECT_GT(per_frame, 30.0);
+  EXPECT_GT(per_frame, 20.0);  // texture-less: few features facing a wall
   EXPECT_LE(per_frame, sim.config.camera.max_features);
 }
 
@@ -395,26 +400,44 @@ TEST(SimBev, GroundTruthCornersLieOnRenderedPaint) {
 TEST(SimBev, ParkedCarsAreStretchedAwayFromTheCamera) {
   // A car box seen from a camera 0.5–0.7 m high covers far more ground in IPM than its
   // footprint: the shadow of its 1.5 m roof reaches beyond the car.
-  const Simulation& sim = noiseFreeLeft90();
+  SimConfig config;
+  config.lot.occupied_share = 1.0;  // every slot but the target holds a car
+  const Simulation sim = simulate("lot1", "straight 0deg", 1, config);
   const BevRenderer renderer(sim.world, sim.rig_body,
                              perception::BevGeometry(sim.dataset.calib.bev), sim.footprint_b);
-  const StampedPose& pose = sim.dataset.groundtruth.back();
-  Eigen::Isometry3d T_w_b = Eigen::Isometry3d::Identity();
-  T_w_b.linear() = pose.q.toRotationMatrix();
-  T_w_b.translation() = pose.p;
-  int hidden_beyond = 0, tested = 0;
-  for (const WorldBox& box : sim.world.boxes) {
-    if (box.kind != BoxKind::kCar) continue;
-    const Eigen::Vector2d rel =
-        (T_w_b.inverse() * Eigen::Vector3d(box.center.x(), box.center.y(), 0)).head<2>();
-    if (rel.norm() > 4.5) continue;
-    // A ground point 0.5 m behind the car (as seen from the body origin) is hidden.
-    const Eigen::Vector2d beyond = rel + 0.5 * rel.normalized() * (box.half_size.norm() + 0.5);
-    ++tested;
-    hidden_beyond += renderer.groundPointHidden(T_w_b, beyond);
+  // Ground around each nearby car that is hidden although no box stands on it: that is the
+  // IPM stretching. A car 1.4–1.7 m tall, seen from cameras 0.5–0.7 m high, hides metres.
+  int tested = 0;
+  double min_stretch_area = 1e9;
+  for (size_t k = 0; k < sim.dataset.groundtruth.size(); k += 600) {
+    const StampedPose& pose = sim.dataset.groundtruth[k];
+    Eigen::Isometry3d T_w_b = Eigen::Isometry3d::Identity();
+    T_w_b.linear() = pose.q.toRotationMatrix();
+    T_w_b.translation() = pose.p;
+    for (const WorldBox& car : sim.world.boxes) {
+      if (car.kind != BoxKind::kCar) continue;
+      const Eigen::Vector2d rel =
+          (T_w_b.inverse() * Eigen::Vector3d(car.center.x(), car.center.y(), 0)).head<2>();
+      if (rel.norm() > 4.5) continue;
+      double area = 0.0;
+      const double step = 0.2;
+      for (double dx = -4.0; dx <= 4.0; dx += step) {
+        for (double dy = -4.0; dy <= 4.0; dy += step) {
+          const Eigen::Vector2d p_w = car.center + Eigen::Vector2d(dx, dy);
+          bool on_box = false;
+          for (const WorldBox& b : sim.world.boxes) on_box = on_box || b.containsXY(p_w);
+          const Eigen::Vector2d p_b =
+              (T_w_b.inverse() * Eigen::Vector3d(p_w.x(), p_w.y(), 0)).head<2>();
+          if (on_box || sim.footprint_b.contains(p_b)) continue;
+          if (renderer.groundPointHidden(T_w_b, p_b)) area += step * step;
+        }
+      }
+      min_stretch_area = std::min(min_stretch_area, area);
+      ++tested;
+    }
   }
-  if (tested == 0) GTEST_SKIP() << "no parked car next to the target slot for this seed";
-  EXPECT_EQ(hidden_beyond, tested);
+  ASSERT_GT(tested, 0) << "the neighbouring slots hold cars";
+  EXPECT_GT(min_stretch_area, 2.0) << "m² of ground hidden beside a car by IPM stretching";
 }
 
 TEST(SimDeterminism, SameSeedGivesByteIdenticalFilesOtherSeedDiffers) {

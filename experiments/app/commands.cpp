@@ -8,6 +8,7 @@ CliCommand makeSelfcheckCommand();
 CliCommand makeSimulateCommand();
 CliCommand makeEvalCommand();
 CliCommand makeTableCommand();
+CliCommand makeDetectCommand();
 
 const std::vector<CliCommand>& allCommands() {
   static const std::vector<CliCommand> commands = {
@@ -15,6 +16,7 @@ const std::vector<CliCommand>& allCommands() {
       makeSimulateCommand(),
       makeEvalCommand(),
       makeTableCommand(),
+      makeDetectCommand(),
   };
   return commands;
 }

@@ -1,0 +1,150 @@
+// `vipsodom detect IMAGE... [--extent METRES] [--config FILE] [--labels FILE] --out DIR`:
+// runs the parking-slot detector on BEV images, writes an annotated PNG per image and one
+// detections.csv (one row per marking point and per slot), and with --labels (PS2.0-style
+// annotations.txt) prints the marking-point and slot precision/recall.
+#include <yaml-cpp/yaml.h>
+
+#include <chrono>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <opencv2/imgcodecs.hpp>
+#include <sstream>
+
+#include "cli_command.h"
+#include "vipsodom/experiments/atomic_file.h"
+#include "vipsodom/perception/detection_metrics.h"
+#include "vipsodom/perception/ps2_labels.h"
+#include "vipsodom/perception/slot_detector.h"
+
+namespace po = boost::program_options;
+namespace fs = std::filesystem;
+
+namespace vipsodom::cli {
+namespace {
+
+using perception::MarkingPoint;
+using perception::SlotDetection;
+
+// Image names may contain commas in principle; quote them as RFC 4180 asks.
+std::string csvField(const std::string& text) {
+  if (text.find_first_of(",\"\n") == std::string::npos) return text;
+  std::string out = "\"";
+  for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+constexpr const char* kCsvHeader =
+    "image,kind,x,y,x1,y1,x2,y2,x3,y3,x4,y4,type,confidence,occupancy,visible\n";
+
+void writePointRow(std::ostream& out, const std::string& image, const MarkingPoint& p) {
+  out << csvField(image) << ",point," << p.position_px.x() << "," << p.position_px.y()
+      << ",,,,,,,,," << perception::toString(p.shape) << "," << p.confidence << ",,\n";
+}
+
+void writeSlotRow(std::ostream& out, const std::string& image, const SlotDetection& s) {
+  out << csvField(image) << ",slot,,";
+  std::string visible;
+  for (int c = 0; c < 4; ++c) {
+    out << "," << s.corners_px[c].x() << "," << s.corners_px[c].y();
+    visible += s.corner_visible[c] ? '1' : '0';
+  }
+  out << "," << perception::toString(s.type) << "," << s.confidence << ","
+      << perception::toString(s.occupancy) << "," << visible << "\n";
+}
+
+int runDetect(const std::vector<std::string>& args) {
+  po::options_description options("detect options");
+  std::vector<std::string> images;
+  double extent_m = 11.32;
+  std::string out_dir, labels_path, config_path;
+  options.add_options()("image", po::value<std::vector<std::string>>(&images), "BEV image(s)")(
+      "extent", po::value<double>(&extent_m)->default_value(11.32),
+      "metres covered by the image width (PS2.0 images: 10)")(
+      "out", po::value<std::string>(&out_dir)->required(), "output directory")(
+      "labels", po::value<std::string>(&labels_path),
+      "PS2.0-style annotations.txt: print precision/recall")(
+      "config", po::value<std::string>(&config_path),
+      "YAML file with a `detector:` section (default: classical detector)");
+  po::positional_options_description positional;
+  positional.add("image", -1);
+  po::variables_map vm;
+  if (!parseArguments("detect", "IMAGE... [--extent METRES] [--labels FILE] --out DIR", options,
+                      positional, args, vm))
+    return 0;
+  if (images.empty()) throw std::invalid_argument("detect: give at least one IMAGE");
+  if (!(extent_m > 0.0)) throw std::invalid_argument("detect: --extent must be positive");
+
+  YAML::Node detector_config;
+  if (!config_path.empty()) {
+    YAML::Node root;
+    try {
+      root = YAML::LoadFile(config_path);
+    } catch (const YAML::Exception& e) {
+      throw std::invalid_argument(config_path + ": " + e.what());
+    }
+    detector_config = root["detector"];
+    if (!detector_config)
+      throw std::invalid_argument(config_path +
+                                  ": missing key 'detector' (e.g. {type: classical})");
+  }
+  const auto detector = perception::makeSlotDetector(
+      detector_config, config_path.empty() ? "detector" : config_path + ": detector");
+
+  std::map<std::string, perception::SlotGroundTruth> truth_by_name;
+  if (!labels_path.empty())
+    for (const auto& labelled : perception::readPs2Annotations(labels_path))
+      truth_by_name[labelled.file_name] = labelled.truth;
+
+  fs::create_directories(out_dir);
+  std::ostringstream csv;
+  csv << std::setprecision(10) << kCsvHeader;
+  perception::DetectionMetrics metrics;
+  int unlabelled = 0;
+  double total_ms = 0.0;
+  for (const std::string& path : images) {
+    const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+    if (image.empty()) throw std::invalid_argument("detect: cannot read image '" + path + "'");
+    const double metres_per_pixel = extent_m / image.cols;
+    const auto start = std::chrono::steady_clock::now();
+    const perception::SlotDetectionResult result = detector->detect(image, metres_per_pixel);
+    total_ms +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+    const std::string name = fs::path(path).filename().string();
+    for (const MarkingPoint& p : result.marking_points) writePointRow(csv, name, p);
+    for (const SlotDetection& s : result.slots) writeSlotRow(csv, name, s);
+    const fs::path png = fs::path(out_dir) / (fs::path(path).stem().string() + "_detections.png");
+    if (!cv::imwrite(png.string(), perception::drawSlotDetections(image, result)))
+      throw std::runtime_error("detect: cannot write '" + png.string() + "'");
+    std::cout << name << ": " << result.marking_points.size() << " marking points, "
+              << result.slots.size() << " slots\n";
+    if (!labels_path.empty()) {
+      const auto it = truth_by_name.find(name);
+      if (it == truth_by_name.end())
+        ++unlabelled;
+      else
+        metrics.add(result, it->second, perception::pointTolerancePx(image.cols));
+    }
+  }
+  experiments::writeFileAtomically(fs::path(out_dir) / "detections.csv", csv.str());
+  std::cout << "detector '" << detector->type() << "', confidence threshold "
+            << detector->confidenceThreshold() << ", mean " << std::fixed << std::setprecision(1)
+            << total_ms / images.size() << " ms per image\n";
+  std::cout << "wrote " << (fs::path(out_dir) / "detections.csv").string() << "\n";
+  if (!labels_path.empty()) {
+    std::cout << "metrics against " << labels_path << " (point tolerance 10 px at 600 px):\n"
+              << metrics.report();
+    if (unlabelled > 0) std::cout << unlabelled << " image(s) had no labels and were not scored\n";
+  }
+  return 0;
+}
+
+}  // namespace
+
+CliCommand makeDetectCommand() {
+  return {"detect", "detect parking slots in BEV images (annotated PNGs, detections.csv, metrics)",
+          runDetect};
+}
+
+}  // namespace vipsodom::cli

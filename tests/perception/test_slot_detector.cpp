@@ -1,0 +1,348 @@
+// The parking-slot detector: factory/config, the classical detector on drawn BEV scenes with
+// known corners, on the simulator's BEV renderer, and on the real PS2.0 sample.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "vipsodom/datasets/lot_world.h"
+#include "vipsodom/datasets/sim_bev.h"
+#include "vipsodom/datasets/simulator.h"
+#include "vipsodom/perception/detection_metrics.h"
+#include "vipsodom/perception/ps2_labels.h"
+#include "vipsodom/perception/slot_detector_classical.h"
+
+namespace vipsodom::perception {
+namespace {
+
+// --- factory ---------------------------------------------------------------------------
+
+TEST(SlotDetectorFactory, BuildsClassicalFromYamlWithThreshold) {
+  const auto detector = makeSlotDetector(
+      YAML::Load("{type: classical, confidence_threshold: 0.7, lines: {ground_window_m: 1.0}}"));
+  EXPECT_EQ(detector->type(), "classical");
+  EXPECT_DOUBLE_EQ(detector->confidenceThreshold(), 0.7);
+  const auto* classical = dynamic_cast<const ClassicalSlotDetector*>(detector.get());
+  ASSERT_NE(classical, nullptr);
+  EXPECT_DOUBLE_EQ(classical->options().lines.ground_window_m, 1.0);
+  // Defaults: classical with the paper's threshold.
+  EXPECT_DOUBLE_EQ(makeSlotDetector(YAML::Node())->confidenceThreshold(), 0.5);
+}
+
+TEST(SlotDetectorFactory, UnknownTypeListsKnownTypes) {
+  try {
+    makeSlotDetector(YAML::Load("{type: yolo}"), "cfg.yaml: detector");
+    FAIL() << "expected an exception";
+  } catch (const std::invalid_argument& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("yolo"), std::string::npos) << what;
+    EXPECT_NE(what.find("classical"), std::string::npos) << what;
+    EXPECT_NE(what.find("cfg.yaml"), std::string::npos) << what;
+  }
+}
+
+TEST(SlotDetectorFactory, BadKeysAndValuesAreNamed) {
+  try {
+    makeSlotDetector(YAML::Load("{type: classical, points: {min_junction_angel_deg: 20}}"));
+    FAIL() << "expected an exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("min_junction_angel_deg"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("min_junction_angle_deg"), std::string::npos);
+  }
+  EXPECT_THROW(makeSlotDetector(YAML::Load("{confidence_threshold: 1.5}")), std::invalid_argument);
+  EXPECT_THROW(makeSlotDetector(YAML::Load("{slots: {third_point_distance_m: far}}")),
+               std::invalid_argument);
+}
+
+// A stand-in for a learned model: registered by name, built by config.
+class FixedDetector : public SlotDetector {
+ public:
+  using SlotDetector::SlotDetector;
+  std::string type() const override { return "fixed_for_test"; }
+
+ protected:
+  SlotDetectionResult detectCandidates(const cv::Mat&, double) const override {
+    SlotDetectionResult r;
+    for (double c : {0.2, 0.6, 0.9}) {
+      MarkingPoint p;
+      p.confidence = c;
+      r.marking_points.push_back(p);
+    }
+    return r;
+  }
+};
+
+TEST(SlotDetectorFactory, RegisteredTypeIsSelectableAndThresholdApplies) {
+  registerSlotDetectorType("fixed_for_test", [](const YAML::Node& node, const std::string&) {
+    return std::make_unique<FixedDetector>(node["confidence_threshold"].as<double>(0.5));
+  });
+  EXPECT_THROW(registerSlotDetectorType("fixed_for_test", nullptr), std::invalid_argument);
+  const auto types = knownSlotDetectorTypes();
+  EXPECT_NE(std::find(types.begin(), types.end(), "fixed_for_test"), types.end());
+  const cv::Mat image(10, 10, CV_8UC3, cv::Scalar::all(100));
+  EXPECT_EQ(makeSlotDetector(YAML::Load("{type: fixed_for_test}"))
+                ->detect(image, 0.02)
+                .marking_points.size(),
+            2u);
+  EXPECT_EQ(makeSlotDetector(YAML::Load("{type: fixed_for_test, confidence_threshold: 0.8}"))
+                ->detect(image, 0.02)
+                .marking_points.size(),
+            1u);
+  EXPECT_THROW(makeSlotDetector(YAML::Node())->detect(cv::Mat(), 0.02), std::invalid_argument);
+  EXPECT_THROW(makeSlotDetector(YAML::Node())->detect(image, 0.0), std::invalid_argument);
+}
+
+// --- drawn scenes --------------------------------------------------------------------------
+
+constexpr int kSize = 576;
+constexpr double kMpp = 11.32 / kSize;
+
+// Concrete-like ground: grey with low-frequency shading and pixel noise.
+cv::Mat groundImage(std::uint64_t seed) {
+  cv::Mat low(9, 9, CV_32F);
+  cv::RNG rng(seed);
+  rng.fill(low, cv::RNG::UNIFORM, 70, 120);
+  cv::resize(low, low, cv::Size(kSize, kSize), 0, 0, cv::INTER_CUBIC);
+  cv::Mat noise(kSize, kSize, CV_32F);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 6);
+  cv::Mat gray;
+  cv::Mat(low + noise).convertTo(gray, CV_8U);
+  cv::Mat bgr;
+  cv::cvtColor(gray, bgr, cv::COLOR_GRAY2BGR);
+  return bgr;
+}
+
+void paint(cv::Mat& img, const Eigen::Vector2d& a, const Eigen::Vector2d& b, double width_m) {
+  // Sub-pixel endpoints (shift 4) so that the true corners are not rounded.
+  const int s = 16;
+  cv::line(img, cv::Point(int(a.x() * s), int(a.y() * s)),
+           cv::Point(int(b.x() * s), int(b.y() * s)), cv::Scalar(205, 210, 210),
+           std::max(1, int(std::lround(width_m / kMpp))), cv::LINE_AA, 4);
+}
+
+struct Scene {
+  cv::Mat image;
+  SlotGroundTruth truth;
+  std::vector<Eigen::Vector2d> into;  // per slot, the direction into it
+};
+
+// A row of `count` slots: entrance line through `origin` along `along` with separators
+// leaving it in direction `into` every `spacing_m`; `depth_m` long.
+void drawRow(Scene& scene, const Eigen::Vector2d& origin, const Eigen::Vector2d& along,
+             const Eigen::Vector2d& into, double spacing_m, double depth_m, int count) {
+  const double line_w = 0.15, px = 1.0 / kMpp;
+  paint(scene.image, origin - 0.6 * px * along, origin + (count * spacing_m + 0.6) * px * along,
+        line_w);
+  std::vector<Eigen::Vector2d> corners;
+  for (int k = 0; k <= count; ++k) {
+    const Eigen::Vector2d c = origin + k * spacing_m * px * along;
+    paint(scene.image, c, c + depth_m * px * into, line_w);
+    corners.push_back(c);
+    scene.truth.marking_points_px.push_back(c);
+  }
+  for (int k = 0; k < count; ++k) {
+    scene.truth.slot_entrances_px.push_back({corners[k], corners[k + 1]});
+    scene.into.push_back(into);
+  }
+}
+
+// A parked car seen from above and stretched by IPM: strong texture, not paint-like.
+void drawCar(cv::Mat& img, const std::vector<cv::Point>& footprint, std::uint64_t seed) {
+  cv::Mat texture(img.size(), CV_8UC3);
+  cv::RNG rng(seed);
+  rng.fill(texture, cv::RNG::UNIFORM, 0, 90);
+  cv::GaussianBlur(texture, texture, cv::Size(0, 0), 1.5);
+  cv::Mat mask = cv::Mat::zeros(img.size(), CV_8U);
+  cv::fillConvexPoly(mask, footprint, cv::Scalar(255));
+  texture.copyTo(img, mask);
+}
+
+SlotDetectionResult detectScene(const Scene& scene) {
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  return ClassicalSlotDetector().detect(blurred, kMpp);
+}
+
+TEST(ClassicalSlotDetector, PerpendicularRowCornersTypesAndOccupancy) {
+  Scene scene{groundImage(3), {}, {}};
+  drawRow(scene, {60, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 3);
+  // A car in the middle slot (between x = 187 and 314 px), clear of the painted lines.
+  drawCar(scene.image, {{200, 240}, {300, 240}, {300, 470}, {200, 470}}, 11);
+  const SlotDetectionResult result = detectScene(scene);
+  DetectionMetrics m;
+  m.add(result, scene.truth, pointTolerancePx(kSize));
+  EXPECT_GE(m.pointPrecision(), 0.95) << m.report();
+  EXPECT_GE(m.pointRecall(), 0.99) << m.report();
+  EXPECT_LT(m.meanPointErrorPx(), 1.0) << m.report();
+  ASSERT_EQ(result.slots.size(), 3u) << m.report();
+  EXPECT_EQ(m.matched_slots, 3);
+  for (const SlotDetection& s : result.slots) {
+    EXPECT_EQ(s.type, SlotType::kPerpendicular);
+    EXPECT_NEAR((s.corners_px[1] - s.corners_px[0]).norm() * kMpp, 2.5, 0.05);
+    // Depth from the separating lines, slot to the right of 0 -> 1 (clockwise on screen).
+    EXPECT_GT((s.corners_px[3] - s.corners_px[0]).normalized().dot(Eigen::Vector2d(0, 1)), 0.99);
+    EXPECT_GT((s.corners_px[1] - s.corners_px[0]).x() * (s.corners_px[3] - s.corners_px[0]).y(), 0);
+    EXPECT_GE(s.confidence, 0.5);
+    const bool middle = std::abs(s.centerPx().x() - 250.0) < 30.0;
+    EXPECT_EQ(s.occupancy, middle ? SlotOccupancy::kOccupied : SlotOccupancy::kVacant)
+        << "slot at x " << s.centerPx().x();
+    // The far corners are 5 m away (inside the image here).
+    EXPECT_TRUE(s.corner_visible[2] && s.corner_visible[3]);
+  }
+}
+
+TEST(ClassicalSlotDetector, AngledAndParallelRows) {
+  Scene scene{groundImage(5), {}, {}};
+  // Angled row at the top (45 deg, 2.5 m wide slots => 3.54 m along the entrance) and a
+  // parallel row at the bottom (6 m long, 2.5 m deep).
+  const Eigen::Vector2d into_angled = Eigen::Vector2d(1, -1).normalized();
+  drawRow(scene, {60, 300}, {1, 0}, into_angled, 2.5 / std::sin(M_PI / 4), 3.5, 2);
+  drawRow(scene, {100, 420}, {1, 0}, {0, 1}, 6.0, 2.5, 1);
+  const SlotDetectionResult result = detectScene(scene);
+  DetectionMetrics m;
+  m.add(result, scene.truth, pointTolerancePx(kSize));
+  EXPECT_GE(m.pointPrecision(), 0.95) << m.report();
+  EXPECT_GE(m.pointRecall(), 0.99) << m.report();
+  EXPECT_EQ(m.matched_slots, 3) << m.report();
+  int angled = 0, parallel = 0;
+  for (const SlotDetection& s : result.slots) {
+    angled += s.type == SlotType::kAngled;
+    parallel += s.type == SlotType::kParallel;
+    if (s.type == SlotType::kParallel)
+      EXPECT_NEAR((s.corners_px[3] - s.corners_px[0]).norm() * kMpp, 2.5, 1e-6);
+    if (s.type == SlotType::kAngled)
+      EXPECT_GT((s.corners_px[3] - s.corners_px[0]).normalized().dot(into_angled), 0.99);
+  }
+  EXPECT_EQ(angled, 2);
+  EXPECT_EQ(parallel, 1);
+}
+
+TEST(ClassicalSlotDetector, ThirdPointSuppressesLongPairs) {
+  // Three collinear marking points 2.5 m apart: the outer pair (5 m) fits no prior once the
+  // middle point is known; with parallel priors covering 5 m it would without suppression.
+  Scene scene{groundImage(9), {}, {}};
+  drawRow(scene, {80, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 2);
+  ClassicalSlotDetectorOptions options;
+  options.slots.parallel_min_entrance_m = 4.0;
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  const auto result = ClassicalSlotDetector(options).detect(blurred, kMpp);
+  ASSERT_EQ(result.marking_points.size(), 3u);
+  EXPECT_EQ(result.slots.size(), 2u);
+  for (const SlotDetection& s : result.slots) EXPECT_EQ(s.type, SlotType::kPerpendicular);
+}
+
+TEST(ClassicalSlotDetector, IsScaleInvariant) {
+  // The same scene at twice the resolution (half the metres per pixel) gives the same
+  // corners in metres.
+  Scene scene{groundImage(7), {}, {}};
+  drawRow(scene, {80, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 2);
+  cv::Mat big;
+  cv::resize(scene.image, big, cv::Size(), 2.0, 2.0, cv::INTER_LINEAR);
+  const auto small_result = detectScene(scene);
+  const auto big_result = ClassicalSlotDetector().detect(big, kMpp / 2.0);
+  ASSERT_EQ(small_result.marking_points.size(), 3u);
+  ASSERT_EQ(big_result.marking_points.size(), 3u);
+  for (const auto& p : small_result.marking_points) {
+    double best = 1e9;
+    for (const auto& q : big_result.marking_points)
+      best = std::min(best, (q.position_px / 2.0 - p.position_px).norm());
+    EXPECT_LT(best * kMpp, 0.03);
+  }
+}
+
+// --- simulator -------------------------------------------------------------------------
+
+TEST(ClassicalSlotDetector, SimulatedBevFrames) {
+  using namespace datasets;
+  LotWorld world = makeLotLayout("lot1");
+  populateLot(&world, LotOptions{}, 17, {});
+  const CameraRig rig = datasets::defaultSurroundRigVehicleFrame();
+  BevGeometryConfig bev_config;
+  const BevGeometry bev(bev_config);
+  const Eigen::AlignedBox2d footprint(Eigen::Vector2d(-1.0, -0.95), Eigen::Vector2d(3.9, 0.95));
+  const BevRenderer renderer(world, rig, bev, footprint);
+  ClassicalSlotDetector detector;
+  DetectionMetrics metrics;
+  int frames = 0;
+  // Drive past slots of every row: the car 3.2 m in front of a slot entrance, along the row.
+  for (size_t k = 0; k < world.slots.size() && frames < 12; k += 5) {
+    const WorldSlot& slot = world.slots[k];
+    const Eigen::Vector2d along = (slot.corners[1] - slot.corners[0]).normalized();
+    const Eigen::Vector2d p = slot.entranceMid() - 3.2 * slot.inward() - 1.4 * along;
+    Eigen::Isometry3d T_w_b = Eigen::Isometry3d::Identity();
+    T_w_b.translation() << p.x(), p.y(), 0.0;
+    T_w_b.linear() = Eigen::AngleAxisd(std::atan2(along.y(), along.x()), Eigen::Vector3d::UnitZ())
+                         .toRotationMatrix();
+    const cv::Mat image = renderer.render(T_w_b, 100 + k);
+    // Truth: the entrance corners of every slot that are inside the image and not hidden.
+    SlotGroundTruth truth;
+    const Eigen::Isometry3d T_b_w = T_w_b.inverse();
+    auto toPixel = [&](const Eigen::Vector2d& xy_w) {
+      const Eigen::Vector3d xyz_b = T_b_w * Eigen::Vector3d(xy_w.x(), xy_w.y(), 0.0);
+      return bev.bodyToPixel(xyz_b.head<2>());
+    };
+    const double margin = 10.0;
+    auto visible = [&](const Eigen::Vector2d& xy_w) {
+      const Eigen::Vector2d uv = toPixel(xy_w);
+      const Eigen::Vector3d xyz_b = T_b_w * Eigen::Vector3d(xy_w.x(), xy_w.y(), 0.0);
+      return uv.x() > margin && uv.y() > margin && uv.x() < bev.width() - margin &&
+             uv.y() < bev.height() - margin && !renderer.groundPointHidden(T_w_b, xyz_b.head<2>());
+    };
+    for (const WorldSlot& s : world.slots) {
+      for (int c = 0; c < 2; ++c) {
+        if (!visible(s.corners[c])) continue;
+        const Eigen::Vector2d uv = toPixel(s.corners[c]);
+        bool duplicate = false;
+        for (const auto& q : truth.marking_points_px) duplicate |= (q - uv).norm() < 3.0;
+        if (!duplicate) truth.marking_points_px.push_back(uv);
+      }
+      if (visible(s.corners[0]) && visible(s.corners[1]))
+        truth.slot_entrances_px.push_back({toPixel(s.corners[0]), toPixel(s.corners[1])});
+    }
+    if (truth.marking_points_px.empty()) continue;
+    metrics.add(detector.detect(image, bev.metresPerPixel()), truth, pointTolerancePx(bev.width()));
+    ++frames;
+  }
+  ASSERT_GE(frames, 5);
+  std::cout << "simulated BEV frames:\n" << metrics.report();
+  EXPECT_GE(metrics.pointPrecision(), 0.95) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.90) << metrics.report();
+}
+
+// --- real images ---------------------------------------------------------------------------
+
+std::filesystem::path sharedDataDir() {
+  if (const char* env = std::getenv("VIPS_SHARED_DATA")) return env;
+  return VIPSODOM_SHARED_DATA_DIR;
+}
+
+TEST(ClassicalSlotDetector, RealPs2Sample) {
+  const auto dir = sharedDataDir() / "ps2-sample";
+  if (!std::filesystem::exists(dir / "annotations.txt"))
+    GTEST_SKIP() << "PS2.0 sample not found at " << dir;
+  const auto labels = readPs2Annotations((dir / "annotations.txt").string());
+  ClassicalSlotDetector detector;
+  DetectionMetrics metrics;
+  for (const auto& labelled : labels) {
+    const cv::Mat image = cv::imread((dir / labelled.file_name).string(), cv::IMREAD_COLOR);
+    ASSERT_FALSE(image.empty()) << labelled.file_name;
+    metrics.add(detector.detect(image, 10.0 / image.cols), labelled.truth,
+                pointTolerancePx(image.cols));
+  }
+  std::cout << "PS2.0 sample (20 real images):\n" << metrics.report();
+  // Measured with the defaults: point precision 0.696, recall 0.653 (32 of 46 detections
+  // correct, 49 labelled); slots 0.524 / 0.393. The target (0.80 / 0.70) is NOT
+  // reached by the classical detector; these bounds guard against regressions.
+  EXPECT_GE(metrics.pointPrecision(), 0.66) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.62) << metrics.report();
+  EXPECT_GE(metrics.slotRecall(), 0.35) << metrics.report();
+  EXPECT_LT(metrics.meanPointErrorPx(), 2.0) << metrics.report();
+}
+
+}  // namespace
+}  // namespace vipsodom::perception

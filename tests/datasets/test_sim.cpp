@@ -147,10 +147,11 @@ TEST(SimTrajectories, ParkingManeuversEndInsideTheirTargetSlot) {
     const Pose2 s = p.trajectory.stateAt(0.0).pose;
     const std::set<int> free(p.keep_vacant.begin(), p.keep_vacant.end());
     for (const WorldSlot& other : layout.slots)
-      if (!free.count(other.id))
+      if (!free.count(other.id)) {
         EXPECT_FALSE(insidePolygon(other.corners,
                                    s.p + 1.45 * Eigen::Vector2d(std::cos(s.yaw), std::sin(s.yaw))))
             << what << " starts in slot " << other.id;
+      }
   }
 }
 
@@ -200,7 +201,9 @@ TEST(SimWorld, SlotGeometryAndOccupancyFollowTheSpecification) {
       EXPECT_GT(kinds[k], 0) << name << " has no " << toString(k) << " landmarks";
     // Mirror images lie below the floor, at minus the ceiling-light height.
     for (const Landmark& l : w.landmarks)
-      if (l.kind == LandmarkKind::kReflection) EXPECT_LT(l.p_w.z(), -2.0);
+      if (l.kind == LandmarkKind::kReflection) {
+        EXPECT_LT(l.p_w.z(), -2.0);
+      }
     // Sizes as specified (~60×40 and ~70×45 m).
     EXPECT_NEAR(w.size_x, name == "lot1" ? 60.0 : 70.0, 1e-9);
   }
@@ -491,7 +494,7 @@ TEST(SimRig, DefaultRigEqualsTheRealRigFile) {
   if (!fs::exists(path)) GTEST_SKIP() << "real rig not found at " << path;
   const perception::SurroundRigImport imported = perception::importSurroundRigPrototxt(path);
   const perception::CameraRig builtin = defaultSurroundRigVehicleFrame();
-  for (const std::string& name : {"front", "left", "rear", "right"}) {
+  for (const char* name : {"front", "left", "rear", "right"}) {
     const perception::RigCamera& a = imported.rig.camera(name);
     const perception::RigCamera& b = builtin.camera(name);
     EXPECT_TRUE(a.T_b_c.isApprox(b.T_b_c, 1e-9)) << name;

@@ -16,7 +16,8 @@ FactorKind imuWssKind();
 void registerBuiltinFactors() {
   FactorRegistry& registry = FactorRegistry::global();
   registry.add(marginalizationPriorKind(), /*add_if_missing=*/true);  // lives in graph/
-  for (auto make : {priorKind, betweenKind, reprojectionKind, psRegistrationKind, imuWssKind}) registry.add(make(), /*add_if_missing=*/true);
+  for (auto make : {priorKind, betweenKind, reprojectionKind, psRegistrationKind, imuWssKind})
+    registry.add(make(), /*add_if_missing=*/true);
 }
 
 }  // namespace vipsodom::factors

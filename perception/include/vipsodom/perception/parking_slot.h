@@ -32,6 +32,10 @@ struct MetricSlot {
   std::array<Eigen::Vector2d, 4> corners;  // entrance pair first
   SlotType type = SlotType::kPerpendicular;
   SlotOccupancy occupancy = SlotOccupancy::kUnknown;
+  // Added for the trackers: a corner flagged not visible (occluded or inferred by the
+  // detector) gets a larger measurement noise; confidence is the detector's score.
+  std::array<bool, 4> corner_visible{{true, true, true, true}};
+  double confidence = 1.0;
   Eigen::Vector2d center() const;
 };
 

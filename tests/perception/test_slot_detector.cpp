@@ -152,10 +152,14 @@ void drawRow(Scene& scene, const Eigen::Vector2d& origin, const Eigen::Vector2d&
 
 // A parked car seen from above and stretched by IPM: strong texture, not paint-like.
 void drawCar(cv::Mat& img, const std::vector<cv::Point>& footprint, std::uint64_t seed) {
-  cv::Mat texture(img.size(), CV_8UC3);
+  // Body panels, windows and their edges: patches of strongly different shades.
+  cv::Mat texture(img.size(), CV_8UC3, cv::Scalar::all(40));
   cv::RNG rng(seed);
-  rng.fill(texture, cv::RNG::UNIFORM, 0, 90);
-  cv::GaussianBlur(texture, texture, cv::Size(0, 0), 1.5);
+  for (int k = 0; k < 6000; ++k) {
+    const cv::Point corner(rng.uniform(0, img.cols), rng.uniform(0, img.rows));
+    const cv::Point size(rng.uniform(3, 15), rng.uniform(3, 15));
+    cv::rectangle(texture, corner, corner + size, cv::Scalar::all(rng.uniform(0, 140)), cv::FILLED);
+  }
   cv::Mat mask = cv::Mat::zeros(img.size(), CV_8U);
   cv::fillConvexPoly(mask, footprint, cv::Scalar(255));
   texture.copyTo(img, mask);
@@ -212,10 +216,12 @@ TEST(ClassicalSlotDetector, AngledAndParallelRows) {
   for (const SlotDetection& s : result.slots) {
     angled += s.type == SlotType::kAngled;
     parallel += s.type == SlotType::kParallel;
-    if (s.type == SlotType::kParallel)
+    if (s.type == SlotType::kParallel) {
       EXPECT_NEAR((s.corners_px[3] - s.corners_px[0]).norm() * kMpp, 2.5, 1e-6);
-    if (s.type == SlotType::kAngled)
+    }
+    if (s.type == SlotType::kAngled) {
       EXPECT_GT((s.corners_px[3] - s.corners_px[0]).normalized().dot(into_angled), 0.99);
+    }
   }
   EXPECT_EQ(angled, 2);
   EXPECT_EQ(parallel, 1);

@@ -17,6 +17,9 @@ function(vipsodom_add_library folder)
       $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
     target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS})
     target_compile_options(${target} PRIVATE ${VIPSODOM_WARNINGS})
+    # Boost.PropertyTree's JSON parser includes the deprecated global bind placeholders and
+    # prints a pragma note in every file that uses it; we never use the placeholders.
+    target_compile_definitions(${target} PRIVATE BOOST_BIND_GLOBAL_PLACEHOLDERS)
     set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON
                                                EXPORT_NAME ${folder})
   else()

@@ -12,11 +12,8 @@ CliCommand makeDetectCommand();
 
 const std::vector<CliCommand>& allCommands() {
   static const std::vector<CliCommand> commands = {
-      makeSelfcheckCommand(),
-      makeSimulateCommand(),
-      makeEvalCommand(),
-      makeTableCommand(),
-      makeDetectCommand(),
+      makeSelfcheckCommand(), makeSimulateCommand(), makeEvalCommand(),
+      makeTableCommand(),     makeDetectCommand(),
   };
   return commands;
 }

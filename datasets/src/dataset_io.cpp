@@ -1,5 +1,7 @@
 #include "vipsodom/datasets/dataset_io.h"
 
+#include "vipsodom/datasets/atomic_file.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <charconv>
@@ -129,7 +131,7 @@ std::vector<double> readTimes(const std::string& path) {
 void writeTimes(const std::string& path, const std::vector<double>& times) {
   std::string out = "# t\n";
   for (double t : times) appendRow(&out, {t});
-  writeTextFileAtomically(path, out);
+  writeFileAtomically(path, out);
 }
 
 // ---- yaml helpers -------------------------------------------------------------------------
@@ -199,8 +201,8 @@ void writeCalibYaml(const std::string& path, const DatasetCalib& calib) {
   YAML::Emitter emitter;
   emitter.SetDoublePrecision(17);
   emitter << root;
-  writeTextFileAtomically(path,
-                          std::string("# vipsodom dataset calibration\n") + emitter.c_str() + "\n");
+  writeFileAtomically(path,
+                      std::string("# vipsodom dataset calibration\n") + emitter.c_str() + "\n");
 }
 
 DatasetCalib readCalibYaml(const std::string& path) {
@@ -267,11 +269,11 @@ void writeDataset(const std::string& directory, const Dataset& d,
   for (const ImuSample& s : d.imu)
     appendRow(&out,
               {s.t, s.gyro.x(), s.gyro.y(), s.gyro.z(), s.accel.x(), s.accel.y(), s.accel.z()});
-  writeTextFileAtomically((dir / "imu.csv").string(), out);
+  writeFileAtomically((dir / "imu.csv").string(), out);
 
   out = "# t,speed\n";
   for (const WheelSample& s : d.wheel) appendRow(&out, {s.t, s.speed});
-  writeTextFileAtomically((dir / "wheel.csv").string(), out);
+  writeFileAtomically((dir / "wheel.csv").string(), out);
 
   if (!d.groundtruth.empty())
     writeTumTrajectory((dir / "groundtruth.tum").string(), d.groundtruth,
@@ -287,7 +289,7 @@ void writeDataset(const std::string& directory, const Dataset& d,
     appendNumber(&out, f.uv.y());
     out += '\n';
   }
-  writeTextFileAtomically((dir / "features.csv").string(), out);
+  writeFileAtomically((dir / "features.csv").string(), out);
 
   writeTimes((dir / "bev_frames.csv").string(), d.bev_frame_times);
   out = "# t,slot_id,type,occupancy,u0,v0,u1,v1,u2,v2,u3,v3,visible\n";
@@ -303,7 +305,7 @@ void writeDataset(const std::string& directory, const Dataset& d,
     }
     out += ',' + cornerMask(s.slot.corner_visible) + '\n';
   }
-  writeTextFileAtomically((dir / "slots.csv").string(), out);
+  writeFileAtomically((dir / "slots.csv").string(), out);
 
   if (!d.world_slots.empty()) {
     out = "# id,type,occupancy,x0,y0,x1,y1,x2,y2,x3,y3\n";
@@ -318,7 +320,7 @@ void writeDataset(const std::string& directory, const Dataset& d,
       }
       out += '\n';
     }
-    writeTextFileAtomically((dir / "slots_gt.csv").string(), out);
+    writeFileAtomically((dir / "slots_gt.csv").string(), out);
   }
 
   if (options.write_bev_images) {

@@ -1,5 +1,7 @@
 #include "vipsodom/datasets/trajectory_io.h"
 
+#include "vipsodom/datasets/atomic_file.h"
+
 #include <unistd.h>
 
 #include <array>
@@ -239,7 +241,7 @@ void writeTumTrajectory(const std::string& path, const Trajectory& trajectory,
     }
     out += '\n';
   }
-  writeTextFileAtomically(path, out);
+  writeFileAtomically(path, out);
 }
 
 std::vector<EurocGroundTruthSample> readEurocGroundTruth(const std::string& path) {
@@ -350,39 +352,6 @@ Trajectory readTrajectory(const std::string& path) {
     return toTrajectory(readEurocGroundTruth(findEurocGroundTruthFile(path)));
   }
   return readTumTrajectory(path);
-}
-
-void writeTextFileAtomically(const std::string& path, const std::string& content) {
-  const fs::path target(path);
-  const fs::path directory = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  if (!fs::is_directory(directory)) {
-    throw std::runtime_error(path + ": directory '" + directory.string() + "' does not exist");
-  }
-  // Same directory as the target so that rename() is atomic (same file system).
-  // pid + per-process counter: concurrent writers (processes or threads) never share a file.
-  static std::atomic<unsigned> write_counter{0};
-  const fs::path temporary =
-      directory / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()) + "." +
-                   std::to_string(write_counter++));
-  {
-    std::ofstream out(temporary, std::ios::binary | std::ios::trunc);
-    if (!out) throw std::runtime_error(temporary.string() + ": cannot open for writing");
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.flush();
-    if (!out) {
-      out.close();
-      std::error_code ignored;
-      fs::remove(temporary, ignored);
-      throw std::runtime_error(temporary.string() + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(temporary, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temporary, ignored);
-    throw std::runtime_error(path + ": cannot replace with the written file: " + ec.message());
-  }
 }
 
 }  // namespace vipsodom::datasets

@@ -5,6 +5,7 @@
 #include <sstream>
 
 #include "cli_command.h"
+#include "vipsodom/datasets/atomic_file.h"
 #include "vipsodom/datasets/trajectory_io.h"
 #include "vipsodom/experiments/evaluation.h"
 
@@ -57,7 +58,7 @@ int runEval(const std::vector<std::string>& args) {
     // Name the inputs so a metrics file can be traced back to its trajectories.
     const std::string json =
         experiments::toJson(result, {{"gt_file", gt_path}, {"est_file", est_path}});
-    datasets::writeTextFileAtomically(json_path, json);
+    datasets::writeFileAtomically(json_path, json);
     std::cout << "\nwrote " << json_path << "\n";
   }
   if (!aligned_path.empty()) {

@@ -88,9 +88,6 @@ TrajectoryFileFormat detectTrajectoryFormat(const std::string& path);
 // Reads a TUM file, EuRoC ground-truth csv or EuRoC sequence directory as poses.
 Trajectory readTrajectory(const std::string& path);
 
-// Writes `content` to `path` atomically (temp file in the same directory, then rename).
-void writeTextFileAtomically(const std::string& path, const std::string& content);
-
 // Converts integer nanoseconds to seconds without losing the sub-second digits to the
 // large epoch offset (split into whole seconds and remainder before converting).
 double nanosecondsToSeconds(std::int64_t t_ns);

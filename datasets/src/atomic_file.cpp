@@ -1,4 +1,4 @@
-#include "vipsodom/experiments/atomic_file.h"
+#include "vipsodom/datasets/atomic_file.h"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -9,7 +9,7 @@
 #include <sstream>
 #include <stdexcept>
 
-namespace vipsodom::experiments {
+namespace vipsodom::datasets {
 namespace fs = std::filesystem;
 
 namespace {
@@ -104,4 +104,4 @@ bool isAtomicWriteTemporary(const fs::path& path) {
   return name.size() > 1 && name[0] == '.' && name.find(kTemporaryMarker) != std::string::npos;
 }
 
-}  // namespace vipsodom::experiments
+}  // namespace vipsodom::datasets

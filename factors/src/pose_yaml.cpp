@@ -29,4 +29,16 @@ Pose3 parsePose3(const YAML::Node& node, const std::string& context) {
   }
 }
 
+void checkAllowedKeys(const YAML::Node& node, const std::string& context,
+                      const std::set<std::string>& allowed) {
+  if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map");
+  for (const auto& item : node) {
+    const auto key = item.first.as<std::string>();
+    if (allowed.count(key)) continue;
+    std::string accepted;
+    for (const auto& name : allowed) accepted += (accepted.empty() ? "" : ", ") + name;
+    throw std::invalid_argument(context + "." + key + ": unknown key; accepted keys: " + accepted);
+  }
+}
+
 }  // namespace vipsodom::factors

@@ -1,4 +1,5 @@
 #include "vipsodom/factors/ps_registration_factor.h"
+#include "vipsodom/factors/pose_yaml.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -11,18 +12,6 @@
 
 namespace vipsodom::factors {
 namespace {
-
-void checkAllowedKeys(const YAML::Node& node, const std::string& context,
-                      const std::set<std::string>& allowed) {
-  if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map");
-  for (const auto& item : node) {
-    const auto key = item.first.as<std::string>();
-    if (allowed.count(key)) continue;
-    std::string accepted;
-    for (const auto& name : allowed) accepted += (accepted.empty() ? "" : ", ") + name;
-    throw std::invalid_argument(context + "." + key + ": unknown key; accepted keys: " + accepted);
-  }
-}
 
 bool readBool(const YAML::Node& node, const std::string& context) {
   try {

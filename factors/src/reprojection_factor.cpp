@@ -16,18 +16,6 @@ namespace {
 using Matrix23 = Eigen::Matrix<double, 2, 3>;
 using RowMatrix27 = Eigen::Matrix<double, 2, 7, Eigen::RowMajor>;
 
-void checkAllowedKeys(const YAML::Node& node, const std::string& context,
-                      const std::set<std::string>& allowed) {
-  if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map");
-  for (const auto& item : node) {
-    const auto key = item.first.as<std::string>();
-    if (allowed.count(key)) continue;
-    std::string accepted;
-    for (const auto& name : allowed) accepted += (accepted.empty() ? "" : ", ") + name;
-    throw std::invalid_argument(context + "." + key + ": unknown key; accepted keys: " + accepted);
-  }
-}
-
 template <class T>
 T readScalar(const YAML::Node& node, const std::string& context, const char* what) {
   try {

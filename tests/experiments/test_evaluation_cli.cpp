@@ -2,6 +2,8 @@
 // CTest) on the TUM fr1/xyz files and checks the JSON it writes and its exit codes.
 #include <gtest/gtest.h>
 
+#include "common/cli_testing.h"
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -15,23 +17,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string cliPath() {
-  const char* cli = std::getenv("VIPSODOM_CLI");
-  return cli ? cli : "";
-}
-
-int runCli(const std::string& arguments, const fs::path& log) {
-  const std::string command = "'" + cliPath() + "' " + arguments + " > '" + log.string() + "' 2>&1";
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string readAll(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
+using vipsodom::testing::cliPath;
+using vipsodom::testing::readAll;
+using vipsodom::testing::runCli;
 
 double jsonNumberAfter(const std::string& json, const std::string& object, const std::string& key) {
   const auto start = json.find("\"" + object + "\"");

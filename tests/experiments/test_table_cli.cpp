@@ -2,6 +2,8 @@
 // synthetic results tree and compares with the library's table.
 #include <gtest/gtest.h>
 
+#include "common/cli_testing.h"
+
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -14,23 +16,9 @@ namespace {
 namespace fs = std::filesystem;
 using namespace vipsodom::experiments;
 
-std::string cliPath() {
-  const char* cli = std::getenv("VIPSODOM_CLI");
-  return cli ? cli : "";
-}
-
-int runCli(const std::string& arguments, const fs::path& log) {
-  const std::string command = "'" + cliPath() + "' " + arguments + " > '" + log.string() + "' 2>&1";
-  const int status = std::system(command.c_str());
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
-std::string readAll(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return buffer.str();
-}
+using vipsodom::testing::cliPath;
+using vipsodom::testing::readAll;
+using vipsodom::testing::runCli;
 
 TEST(TableCli, WritesTheLibrarysTableAndReportsIncompleteRuns) {
   if (cliPath().empty()) GTEST_SKIP() << "VIPSODOM_CLI not set (run through ctest)";

@@ -83,14 +83,20 @@ std::unique_ptr<ceres::LossFunction> RobustLoss::makeCeresLoss() const {
 }
 
 void RobustLoss::evaluate(double squared_norm, double rho[3]) const {
-  const auto loss = makeCeresLoss();
-  if (!loss) {
-    rho[0] = squared_norm;
-    rho[1] = 1.0;
-    rho[2] = 0.0;
-    return;
+  // Ceres' own loss objects on the stack: the same numbers Ceres uses, no allocation in
+  // error(), which runs for every factor before and after each solve.
+  switch (type) {
+    case RobustLossType::kHuber:
+      ceres::HuberLoss(scale).Evaluate(squared_norm, rho);
+      return;
+    case RobustLossType::kCauchy:
+      ceres::CauchyLoss(scale).Evaluate(squared_norm, rho);
+      return;
+    default:
+      rho[0] = squared_norm;
+      rho[1] = 1.0;
+      rho[2] = 0.0;
   }
-  loss->Evaluate(squared_norm, rho);
 }
 
 RobustLoss parseRobustLoss(const YAML::Node& node, const std::string& context,

@@ -1,0 +1,119 @@
+// The visual front end (paper §III-D): tracked features of the front camera per frame, from
+// images (Shi–Tomasi + pyramidal KLT) or from pre-tracked measurements (features.csv, the
+// simulator), both through the same selection policy and outlier rejection; slot corners
+// from the BEV injected as extra features; keyframe decision by parallax.
+//
+// This header is the contract between frontend/ and odometry/.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "vipsodom/perception/bev_corner_features.h"
+#include "vipsodom/perception/camera_model.h"
+
+namespace YAML {
+class Node;
+}
+
+namespace vipsodom::frontend {
+
+struct TrackedFeature {
+  std::uint64_t id = 0;  // stable across frames; slot corners use slotCornerFeatureId()
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();           // pixel (distorted image)
+  Eigen::Vector3d bearing_c = Eigen::Vector3d::UnitZ();   // unit ray, camera frame
+  int track_length = 1;    // frames this id has been tracked, including this one
+  bool slot_corner = false;
+};
+
+struct FeatureFrame {
+  double t = 0.0;
+  std::vector<TrackedFeature> features;
+  // Filled by KeyframeSelector::decide.
+  bool keyframe = false;
+  double parallax_px = 0.0;  // mean compensated parallax to the last keyframe
+  int rejected_outliers = 0;  // tracks removed by the outlier tests this frame
+};
+
+// Block `frontend` of a method config. Missing keys keep these defaults; unknown keys and bad
+// values throw std::invalid_argument naming context + key.
+struct FrontendConfig {
+  std::string mode = "measurements";  // measurements | images
+  int max_features = 110;             // N (paper's sensitivity study: 50, 110, 200)
+  double min_distance_px = 30.0;      // between kept features (VINS MIN_DIST)
+  // Outlier rejection: fundamental-matrix RANSAC on undistorted bearings between consecutive
+  // frames, threshold in pixel-equivalent units (angle × focal length).
+  bool ransac = true;
+  double ransac_threshold_px = 1.0;
+  double ransac_confidence = 0.99;
+  // Image mode only.
+  int klt_window_px = 21;
+  int klt_pyramid_levels = 3;
+  double forward_backward_max_px = 0.5;
+  double shi_tomasi_quality = 0.01;
+  bool clahe = false;
+  // Slot corners from the BEV as extra features (paper's "front" ablation switch).
+  bool ps_features = true;
+  double ps_min_distance_px = 10.0;  // a slot corner replaces ordinary features nearer than this
+  // Keyframe selection (VINS): parallax to the last keyframe ≥ threshold, or too few tracks.
+  double keyframe_parallax_px = 10.0;
+  int keyframe_min_tracked = 20;
+
+  static FrontendConfig fromYaml(const YAML::Node& node, const std::string& context = "frontend");
+};
+
+// Observation of one pre-tracked feature (features.csv row or simulator output).
+struct FeatureMeasurement {
+  std::uint64_t id = 0;
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();
+};
+
+class FeatureTracker {
+ public:
+  virtual ~FeatureTracker() = default;
+  // Measurement mode: the frame's pre-tracked features (ids stable across frames).
+  // Image mode: `image` (8-bit grey or BGR); `measurements` is ignored.
+  // Applies the selection policy (max_features, min_distance_px, longest tracks first) and
+  // the outlier rejection, and returns the frame's features with bearings.
+  virtual FeatureFrame track(double t, const cv::Mat& image,
+                             const std::vector<FeatureMeasurement>& measurements) = 0;
+  // Forget all tracks (after an estimator reset).
+  virtual void reset() = 0;
+};
+
+// `camera` must outlive the tracker.
+std::unique_ptr<FeatureTracker> makeFeatureTracker(const FrontendConfig& config,
+                                                   const perception::CameraModel& camera);
+
+// Merges slot-corner features (already projected into the camera) into a frame: a corner
+// closer than ps_min_distance_px to an ordinary feature replaces it; corners keep their ids
+// (slotCornerFeatureId) so the same physical corner is one landmark over frames. Returns the
+// number of corners added. No-op when !config.ps_features.
+int injectSlotCorners(const FrontendConfig& config,
+                      const std::vector<perception::BevCornerFeature>& corners,
+                      FeatureFrame& frame);
+
+// Keyframe decision as VINS: the mean parallax (pixels, rotation-compensated when
+// R_ck_clast is given: the rotation from the last keyframe's camera to this frame's camera,
+// e.g. from gyro integration) over the features shared with the last keyframe ≥ threshold,
+// or fewer than keyframe_min_tracked shared features.
+class KeyframeSelector {
+ public:
+  KeyframeSelector(const FrontendConfig& config, const perception::CameraModel& camera);
+  // Decides for `frame` and, when it is a keyframe, makes it the new reference. The first
+  // frame is always a keyframe. Sets frame.keyframe and frame.parallax_px.
+  bool decide(FeatureFrame& frame, const Eigen::Matrix3d* R_ck_clast = nullptr);
+  void reset();
+
+ private:
+  FrontendConfig config_;
+  const perception::CameraModel* camera_;
+  bool has_reference_ = false;
+  std::vector<TrackedFeature> reference_;
+};
+
+}  // namespace vipsodom::frontend

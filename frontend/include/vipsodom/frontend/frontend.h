@@ -24,9 +24,9 @@ namespace vipsodom::frontend {
 
 struct TrackedFeature {
   std::uint64_t id = 0;  // stable across frames; slot corners use slotCornerFeatureId()
-  Eigen::Vector2d uv = Eigen::Vector2d::Zero();           // pixel (distorted image)
-  Eigen::Vector3d bearing_c = Eigen::Vector3d::UnitZ();   // unit ray, camera frame
-  int track_length = 1;    // frames this id has been tracked, including this one
+  Eigen::Vector2d uv = Eigen::Vector2d::Zero();          // pixel (distorted image)
+  Eigen::Vector3d bearing_c = Eigen::Vector3d::UnitZ();  // unit ray, camera frame
+  int track_length = 1;  // frames this id has been tracked, including this one
   bool slot_corner = false;
 };
 
@@ -35,7 +35,7 @@ struct FeatureFrame {
   std::vector<TrackedFeature> features;
   // Filled by KeyframeSelector::decide.
   bool keyframe = false;
-  double parallax_px = 0.0;  // mean compensated parallax to the last keyframe
+  double parallax_px = 0.0;   // mean compensated parallax to the last keyframe
   int rejected_outliers = 0;  // tracks removed by the outlier tests this frame
 };
 
@@ -64,6 +64,8 @@ struct FrontendConfig {
   int keyframe_min_tracked = 20;
 
   static FrontendConfig fromYaml(const YAML::Node& node, const std::string& context = "frontend");
+  // Every key with its value (for the resolved config written next to a run's results).
+  YAML::Node toYaml() const;
 };
 
 // Observation of one pre-tracked feature (features.csv row or simulator output).

@@ -1,0 +1,175 @@
+#include "track_selection.h"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+namespace vipsodom::frontend::detail {
+namespace {
+
+// Rays more than ~84° off the optical axis have no useful pinhole image (x/z explodes); they
+// skip the RANSAC (they are kept, not tested), which matters for wide fisheyes only.
+constexpr double kMinBearingZForRansac = 0.1;
+// findFundamentalMat needs 7 points; 8 leaves at least one degree of freedom to vote with.
+constexpr int kMinRansacPoints = 8;
+
+}  // namespace
+
+TrackSelection::TrackSelection(const FrontendConfig& config, const perception::CameraModel& camera,
+                               bool remember_dead_ids)
+    : config_(config), camera_(&camera), remember_dead_ids_(remember_dead_ids) {
+  const std::array<double, 4> k = camera.intrinsics();
+  fx_ = k[0];
+  cx_ = k[2];
+  cy_ = k[3];
+  mask_radius_px_ = static_cast<int>(std::lround(config.min_distance_px));
+}
+
+void TrackSelection::beginFrame(double t) {
+  current_ = FeatureFrame();
+  current_.t = t;
+  current_ids_.clear();
+  if (mask_.rows != camera_->height() || mask_.cols != camera_->width())
+    mask_.create(camera_->height(), camera_->width(), CV_8UC1);
+  mask_.setTo(255);
+}
+
+int TrackSelection::freeSlots() const {
+  return std::max(0, config_.max_features - static_cast<int>(current_.features.size()));
+}
+
+bool TrackSelection::maskFree(const Eigen::Vector2d& uv) const {
+  if (mask_radius_px_ <= 0) return true;
+  const int x = static_cast<int>(std::lround(uv.x()));
+  const int y = static_cast<int>(std::lround(uv.y()));
+  if (x < 0 || y < 0 || x >= mask_.cols || y >= mask_.rows) return false;
+  return mask_.at<unsigned char>(y, x) == 255;
+}
+
+void TrackSelection::keep(const TrackedFeature& feature) {
+  current_.features.push_back(feature);
+  current_ids_.insert(feature.id);
+  if (mask_radius_px_ > 0) {
+    const cv::Point centre(static_cast<int>(std::lround(feature.uv.x())),
+                           static_cast<int>(std::lround(feature.uv.y())));
+    cv::circle(mask_, centre, mask_radius_px_, cv::Scalar(0), cv::FILLED);
+  }
+}
+
+void TrackSelection::drop(std::uint64_t id) {
+  if (remember_dead_ids_) dead_.insert(id);
+}
+
+void TrackSelection::rejectOutlier(std::uint64_t id) {
+  ++current_.rejected_outliers;
+  drop(id);
+}
+
+bool TrackSelection::virtualPinhole(const Eigen::Vector3d& bearing, cv::Point2f* p) const {
+  const Eigen::Vector3d f = bearing.normalized();
+  if (!(f.z() >= kMinBearingZForRansac)) return false;
+  *p = cv::Point2f(static_cast<float>(fx_ * f.x() / f.z() + cx_),
+                   static_cast<float>(fx_ * f.y() / f.z() + cy_));
+  return true;
+}
+
+std::vector<bool> TrackSelection::ransacOutliers(const std::vector<TrackedFeature>& tracks) const {
+  std::vector<bool> outlier(tracks.size(), false);
+  std::vector<cv::Point2f> prev_px, cur_px;
+  std::vector<std::size_t> index;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    cv::Point2f a, b;
+    const TrackedFeature& prev = previous_[previous_index_.at(tracks[i].id)];
+    if (!virtualPinhole(prev.bearing_c, &a) || !virtualPinhole(tracks[i].bearing_c, &b)) continue;
+    prev_px.push_back(a);
+    cur_px.push_back(b);
+    index.push_back(i);
+  }
+  if (static_cast<int>(index.size()) < kMinRansacPoints) return outlier;
+  std::vector<unsigned char> inlier_mask;
+  const cv::Mat F =
+      cv::findFundamentalMat(prev_px, cur_px, cv::FM_RANSAC, config_.ransac_threshold_px,
+                             config_.ransac_confidence, inlier_mask);
+  // No model (degenerate sample set): nothing can be called an outlier.
+  if (F.empty() || inlier_mask.size() != index.size()) return outlier;
+  for (std::size_t k = 0; k < index.size(); ++k)
+    if (!inlier_mask[k]) outlier[index[k]] = true;
+  return outlier;
+}
+
+void TrackSelection::addContinuing(const std::vector<Candidate>& tracked) {
+  std::vector<TrackedFeature> tracks;
+  tracks.reserve(tracked.size());
+  for (const Candidate& c : tracked) {
+    const auto prev = previous_index_.find(c.id);
+    if (prev == previous_index_.end() || current_ids_.count(c.id)) continue;
+    TrackedFeature f;
+    f.id = c.id;
+    f.uv = c.uv;
+    f.track_length = previous_[prev->second].track_length + 1;
+    if (!camera_->isInImage(c.uv) || !camera_->unproject(c.uv, &f.bearing_c)) {
+      drop(c.id);
+      continue;
+    }
+    tracks.push_back(f);
+  }
+  if (config_.ransac) {
+    const std::vector<bool> outlier = ransacOutliers(tracks);
+    std::vector<TrackedFeature> inliers;
+    inliers.reserve(tracks.size());
+    for (std::size_t i = 0; i < tracks.size(); ++i) {
+      if (outlier[i])
+        rejectOutlier(tracks[i].id);
+      else
+        inliers.push_back(tracks[i]);
+    }
+    tracks.swap(inliers);
+  }
+  // Longest track first (ties by id, so the result does not depend on the input order).
+  std::sort(tracks.begin(), tracks.end(), [](const TrackedFeature& a, const TrackedFeature& b) {
+    return a.track_length != b.track_length ? a.track_length > b.track_length : a.id < b.id;
+  });
+  for (const TrackedFeature& f : tracks) {
+    if (freeSlots() > 0 && maskFree(f.uv))
+      keep(f);
+    else
+      drop(f.id);
+  }
+}
+
+bool TrackSelection::addNew(const Candidate& c) {
+  if (freeSlots() == 0 || dead_.count(c.id) || current_ids_.count(c.id) ||
+      previous_index_.count(c.id))
+    return false;
+  if (!camera_->isInImage(c.uv) || !maskFree(c.uv)) return false;
+  TrackedFeature f;
+  f.id = c.id;
+  f.uv = c.uv;
+  if (!camera_->unproject(c.uv, &f.bearing_c)) return false;
+  keep(f);
+  return true;
+}
+
+FeatureFrame TrackSelection::finishFrame() {
+  for (const TrackedFeature& f : previous_)
+    if (!current_ids_.count(f.id)) drop(f.id);
+  previous_ = current_.features;
+  previous_index_.clear();
+  for (std::size_t i = 0; i < previous_.size(); ++i) previous_index_[previous_[i].id] = i;
+  FeatureFrame out = std::move(current_);
+  current_ = FeatureFrame();
+  current_ids_.clear();
+  return out;
+}
+
+void TrackSelection::reset() {
+  previous_.clear();
+  previous_index_.clear();
+  dead_.clear();
+  current_ = FeatureFrame();
+  current_ids_.clear();
+}
+
+}  // namespace vipsodom::frontend::detail

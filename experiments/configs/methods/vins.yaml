@@ -1,0 +1,22 @@
+# VINS (the paper's baseline): front fisheye camera + IMU + wheel speed (the wheel term of
+# the preintegration, as VINS-on-Wheels), no parking slots at all. Same back end as VIPS.
+method: vins
+estimator: sliding_window
+frontend:
+  mode: measurements
+  max_features: 110
+  min_distance_px: 30
+  ps_features: false
+  keyframe_parallax_px: 10
+  keyframe_min_tracked: 20
+backend:
+  mode: window
+  window_size: 10
+  solver: {linear_solver: DENSE_SCHUR, max_iterations: 8}
+factors:
+  reprojection: {enabled: true, pixel_sigma: 1.5, loss: {type: cauchy, scale: 1.0}}
+  imu_wss: {enabled: true, use_wss: true}
+  marginalization_prior: {enabled: true}
+  ps_registration: {enabled: false}
+slots:
+  enabled: false

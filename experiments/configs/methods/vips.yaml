@@ -1,0 +1,33 @@
+# VIPS-Odom (the paper's method): front fisheye camera + IMU + wheel speed (WSS), parking-slot
+# corners injected into the front end, weighted PS registration in the back end, SORT slot
+# management. Every key is optional (defaults in odometry/sliding_window_config.h and the
+# factor configs); this file spells out the ones the paper's experiments vary or that define
+# the method. Override any key from the command line: --set backend.window_size=13.
+method: vips
+estimator: sliding_window
+frontend:
+  mode: measurements        # pre-tracked features (simulator, features.csv); images: KLT
+  max_features: 110         # N of the paper's sensitivity study (50, 110, 200)
+  min_distance_px: 30
+  ps_features: true         # slot corners as extra features (paper §III-D, "front")
+  keyframe_parallax_px: 10
+  keyframe_min_tracked: 20
+backend:
+  mode: window              # window | batch (reference: all keyframes, no marginalization)
+  window_size: 10           # K of the paper's sensitivity study (7, 10, 13)
+  solver: {linear_solver: DENSE_SCHUR, max_iterations: 8}
+factors:
+  reprojection: {enabled: true, pixel_sigma: 1.5, loss: {type: cauchy, scale: 1.0}}
+  imu_wss: {enabled: true, use_wss: true}
+  marginalization_prior: {enabled: true}
+  ps_registration:          # "back": slot centres registered in the window
+    enabled: true
+    reweight: true          # the paper's alpha; false = alpha 1 (vips_noreweight)
+    sigma: 0.1              # m, horizontal, per slot-centre observation
+    sigma_z: 0.1
+    loss: {type: cauchy, scale: 1.0}
+slots:
+  enabled: true
+  source: detections        # detections | slots (slots.csv) | detector (classical, BEV images)
+  min_confidence: 0.5       # the paper's detection threshold
+  tracking: {association: sort, min_iou: 0.3, max_age: 5, min_hits: 3}

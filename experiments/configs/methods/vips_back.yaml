@@ -1,0 +1,30 @@
+# Ablation "back" of the paper: weighted PS registration in the back end only (no slot
+# corners in the front end). Otherwise identical to vips.yaml.
+method: vips_back
+estimator: sliding_window
+frontend:
+  mode: measurements        # pre-tracked features (simulator, features.csv); images: KLT
+  max_features: 110         # N of the paper's sensitivity study (50, 110, 200)
+  min_distance_px: 30
+  ps_features: false        # ablation: no slot corners in the front end
+  keyframe_parallax_px: 10
+  keyframe_min_tracked: 20
+backend:
+  mode: window              # window | batch (reference: all keyframes, no marginalization)
+  window_size: 10           # K of the paper's sensitivity study (7, 10, 13)
+  solver: {linear_solver: DENSE_SCHUR, max_iterations: 8}
+factors:
+  reprojection: {enabled: true, pixel_sigma: 1.5, loss: {type: cauchy, scale: 1.0}}
+  imu_wss: {enabled: true, use_wss: true}
+  marginalization_prior: {enabled: true}
+  ps_registration:          # "back": slot centres registered in the window
+    enabled: true
+    reweight: true          # the paper's alpha; false = alpha 1 (vips_noreweight)
+    sigma: 0.1              # m, horizontal, per slot-centre observation
+    sigma_z: 0.1
+    loss: {type: cauchy, scale: 1.0}
+slots:
+  enabled: true
+  source: detections        # detections | slots (slots.csv) | detector (classical, BEV images)
+  min_confidence: 0.5       # the paper's detection threshold
+  tracking: {association: sort, min_iou: 0.3, max_age: 5, min_hits: 3}

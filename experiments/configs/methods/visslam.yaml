@@ -1,0 +1,31 @@
+# VISSLAM-style baseline (the paper's): front camera + IMU without wheel speed, parking slots
+# registered in the back end without reweighting, hard-match association (0.5 m / 2 m), no
+# slot corners in the front end. Metric scale comes from the IMU alone.
+method: visslam
+estimator: sliding_window
+frontend:
+  mode: measurements
+  max_features: 110
+  min_distance_px: 30
+  ps_features: false
+  keyframe_parallax_px: 10
+  keyframe_min_tracked: 20
+backend:
+  mode: window
+  window_size: 10
+  solver: {linear_solver: DENSE_SCHUR, max_iterations: 8}
+factors:
+  reprojection: {enabled: true, pixel_sigma: 1.5, loss: {type: cauchy, scale: 1.0}}
+  imu_wss: {enabled: true, use_wss: false}
+  marginalization_prior: {enabled: true}
+  ps_registration:
+    enabled: true
+    reweight: false
+    sigma: 0.1
+    sigma_z: 0.1
+    loss: {type: cauchy, scale: 1.0}
+slots:
+  enabled: true
+  source: detections
+  min_confidence: 0.5
+  tracking: {association: hard_match, same_slot_distance_m: 0.5, new_slot_distance_m: 2.0}

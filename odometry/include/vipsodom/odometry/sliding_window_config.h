@@ -1,0 +1,114 @@
+// Configuration of the sliding-window estimator (`estimator: sliding_window`): the VIPS-Odom
+// family. One struct per top-level block of a method config; every block and key is optional
+// (the defaults below are VIPS-Odom's), unknown keys and bad values throw
+// std::invalid_argument naming the file/context and the key.
+//
+//   method: vips                  # a name for logs and tables
+//   estimator: sliding_window
+//   frontend:  {...}              # frontend::FrontendConfig (frontend/frontend.h)
+//   backend:   {mode, window_size, solver: {...}, batch_solver: {...}}
+//   factors:   {reprojection: {...}, imu_wss: {...}, marginalization_prior: {...},
+//               ps_registration: {...}}   (factors/*.h configs; `enabled` switches a kind)
+//   landmarks: {...}              # triangulation and outlier rejection
+//   slots:     {enabled, source, min_confidence, tracking: {...}}
+//   init:      {...}              # odometry/standstill_init.h
+//   failure:   {...}              # failure detection and reset
+#pragma once
+
+#include <string>
+
+#include "vipsodom/factors/imu_wss_preintegration.h"
+#include "vipsodom/factors/ps_registration_factor.h"
+#include "vipsodom/factors/reprojection_factor.h"
+#include "vipsodom/frontend/frontend.h"
+#include "vipsodom/graph/ceres_backend.h"
+#include "vipsodom/odometry/standstill_init.h"
+#include "vipsodom/perception/slot_tracker.h"
+
+namespace YAML {
+class Node;
+}
+
+namespace vipsodom::odometry {
+
+struct BackendConfig {
+  // window: fixed-lag smoother with marginalization (the method);
+  // batch:  the same factors over all keyframes of the run, no marginalization, solved once
+  //         at the end (the reference for what the window gives up). The online pass that
+  //         builds the batch problem is the window estimator itself.
+  std::string mode = "window";
+  int window_size = 10;        // K keyframes (+ the newest frame)
+  SolverOptions solver;        // per-frame window solve
+  SolverOptions batch_solver;  // final solve of batch mode
+  BackendConfig();
+};
+
+struct MarginalizationConfig {
+  bool enabled = true;  // false: old keyframes are dropped without a prior (ablation)
+  double eigenvalue_threshold = 1e-8;
+};
+
+struct LandmarkConfig {
+  int min_observations = 3;       // frames in the window before a feature is triangulated
+  double min_parallax_deg = 1.0;  // angle between anchor ray and best other ray
+  double min_depth_m = 0.3;       // in the anchor camera
+  double max_depth_m = 80.0;
+  double max_reprojection_px = 3.0;  // pixel-equivalent error after a solve → landmark removed
+  // Slot corners injected from the BEV are ground points measured in the BEV (IPM), not
+  // image corners: their accuracy is that of the BEV detection (a few cm), i.e. several
+  // front-camera pixels. They get this pixel sigma instead of the reprojection one.
+  double slot_corner_pixel_sigma = 4.0;
+};
+
+struct SlotPipelineConfig {
+  bool enabled = true;  // run slot association (needed by ps_registration and ps_features)
+  // detections:   Dataset::bev_slot_detections (slot_detections.csv / simulator detection model)
+  // slots:        Dataset::bev_slots (slots.csv) with their ids dropped (ground truth in the
+  //               simulator: an upper bound; a real dataset may carry detections there)
+  // detector:     the classical detector on the BEV images (Dataset::bev_image)
+  std::string source = "detections";
+  double min_confidence = 0.5;       // paper's detection threshold
+  double max_time_offset_s = 0.011;  // BEV frame ↔ camera frame pairing tolerance
+  perception::SlotTrackerOptions tracking;
+  // `detector` block (source: detector) as YAML text, e.g. "{type: classical}"; see
+  // perception/slot_detector.h.
+  std::string detector_yaml = "{type: classical}";
+};
+
+struct FailureConfig {
+  // A reset is triggered by any of these after a solve; the estimator restarts from the last
+  // good state (pose, velocity, biases) so that the trajectory stays continuous.
+  double max_accel_bias = 1.0;       // m/s²
+  double max_gyro_bias = 0.1;        // rad/s
+  double max_speed = 15.0;           // m/s (a car in a parking lot)
+  double max_position_jump_m = 1.0;  // newest frame: solution vs IMU prediction
+  double max_rotation_jump_deg = 15.0;
+  int min_tracked_features = 0;  // 0 = off; fewer for min_tracked_frames frames → reset
+  int min_tracked_frames = 20;
+  int max_resets = 10;  // more → the run is declared lost (status fail)
+};
+
+struct SlidingWindowConfig {
+  std::string method = "sliding_window";
+  frontend::FrontendConfig frontend;
+  BackendConfig backend;
+  factors::ReprojectionConfig reprojection;
+  factors::ImuWssConfig imu_wss;
+  MarginalizationConfig marginalization;
+  factors::PsRegistrationConfig ps_registration;
+  LandmarkConfig landmarks;
+  SlotPipelineConfig slots;
+  InitConfig init;
+  FailureConfig failure;
+  // IMU noise densities come from the dataset's calib.yaml (a sensor property) unless the
+  // method config sets factors.imu_wss.noise.{gyro,accel}_* itself.
+  bool imu_noise_from_dataset = true;
+
+  bool useSlots() const {
+    return slots.enabled && (ps_registration.enabled || frontend.ps_features);
+  }
+  // Reads a whole method config (top level). `context` prefixes messages.
+  static SlidingWindowConfig fromYaml(const YAML::Node& node, const std::string& context);
+};
+
+}  // namespace vipsodom::odometry

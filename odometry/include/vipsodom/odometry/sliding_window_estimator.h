@@ -1,0 +1,50 @@
+// The sliding-window estimator of the VIPS-Odom family (paper §III-E; VINS-Mono's back end with
+// the wheel and parking-slot terms). Which terms it uses is configuration only
+// (sliding_window_config.h): VIPS, its ablations, VINS and VISSLAM are configs of this class.
+//
+// Per camera frame:
+//   1. IMU (+ WSS) preintegration from the previous frame and the predicted state;
+//   2. front end: tracked features (measurement or image mode);
+//   3. slots (BEV frame paired with this camera frame): detections → body (H_b^v) → world
+//      with the predicted pose → SORT or hard match → slot ids; PS registration factors with
+//      the paper's reweighting α, and slot corners injected into the front end as features;
+//   4. keyframe decision (parallax);
+//   5. landmarks: new features with enough observations and parallax are triangulated and
+//      get inverse-depth reprojection factors anchored at their first observation;
+//   6. Ceres solve of the window (iteration-capped, deterministic);
+//   7. bias re-propagation of the preintegrations, outlier landmarks removed, failure checks
+//      (reset from the last good state on failure);
+//   8. window policy as VINS: the previous frame is dropped when it is not a keyframe (its
+//      visual and slot terms go, its IMU interval is merged into the next one), and the oldest
+//      keyframe is marginalized (Schur complement into the marginalization prior, with the
+//      landmarks anchored in it and slots no other frame observes) once there are more than
+//      K keyframes.
+// The pose output for every camera frame is the estimate when that frame was the newest (as
+// an online system publishes it). In batch mode every factor of the kept keyframes is also
+// collected in one graph and solved once at the end (no marginalization); non-keyframes are
+// attached to their reference keyframe by their online relative pose.
+#pragma once
+
+#include <memory>
+
+#include "vipsodom/odometry/estimator.h"
+#include "vipsodom/odometry/sliding_window_config.h"
+
+namespace vipsodom::odometry {
+
+class SlidingWindowEstimator final : public Estimator {
+ public:
+  explicit SlidingWindowEstimator(SlidingWindowConfig config);
+  ~SlidingWindowEstimator() override;
+  std::string name() const override { return "sliding_window"; }
+  RunOutput run(const datasets::Dataset& dataset) override;
+  const SlidingWindowConfig& config() const { return config_; }
+
+ private:
+  SlidingWindowConfig config_;
+};
+
+std::unique_ptr<Estimator> makeSlidingWindowEstimator(const YAML::Node& method_config,
+                                                      const std::string& context);
+
+}  // namespace vipsodom::odometry

@@ -1,0 +1,206 @@
+#include "vipsodom/odometry/sliding_window_config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <stdexcept>
+
+#include "vipsodom/factors/pose_yaml.h"
+#include "yaml_values.h"
+
+namespace vipsodom::odometry {
+namespace {
+
+using factors::checkAllowedKeys;
+using yaml_values::readBool;
+using yaml_values::readDouble;
+using yaml_values::readInt;
+
+YAML::Node block(const YAML::Node& parent, const std::string& key, const std::string& context) {
+  const YAML::Node node = parent[key];
+  if (!node || node.IsNull()) return YAML::Node(YAML::NodeType::Map);
+  if (!node.IsMap()) throw std::invalid_argument(context + "." + key + ": expected a map");
+  return node;
+}
+
+void readString(const YAML::Node& node, const std::string& key, const std::string& context,
+                std::string* value, const std::set<std::string>& accepted) {
+  const YAML::Node item = node[key];
+  if (!item) return;
+  std::string text;
+  try {
+    text = item.as<std::string>();
+  } catch (const YAML::Exception&) {
+    throw std::invalid_argument(context + "." + key + ": expected a string");
+  }
+  if (!accepted.empty() && !accepted.count(text)) {
+    std::string names;
+    for (const auto& name : accepted) names += (names.empty() ? "" : ", ") + name;
+    throw std::invalid_argument(context + "." + key + ": '" + text + "' is not one of " + names);
+  }
+  *value = text;
+}
+
+void requirePositive(double value, const std::string& what) {
+  if (!(value > 0.0)) throw std::invalid_argument(what + ": expected a positive number");
+}
+
+BackendConfig parseBackend(const YAML::Node& node, const std::string& context) {
+  BackendConfig config;
+  checkAllowedKeys(node, context, {"mode", "window_size", "solver", "batch_solver"});
+  readString(node, "mode", context, &config.mode, {"window", "batch"});
+  readInt(node, "window_size", context, &config.window_size);
+  if (config.window_size < 2)
+    throw std::invalid_argument(context + ".window_size: expected an integer >= 2");
+  // The solver blocks override the estimator's defaults key by key.
+  auto merge = [&](const std::string& key, SolverOptions* options) {
+    const YAML::Node given = block(node, key, context);
+    YAML::Node merged(YAML::NodeType::Map);
+    merged["linear_solver"] = options->linear_solver;
+    merged["max_iterations"] = options->max_iterations;
+    merged["function_tolerance"] = options->function_tolerance;
+    for (const auto& item : given) merged[item.first.as<std::string>()] = item.second;
+    *options = SolverOptions::fromYaml(merged, context + "." + key);
+  };
+  merge("solver", &config.solver);
+  merge("batch_solver", &config.batch_solver);
+  return config;
+}
+
+LandmarkConfig parseLandmarks(const YAML::Node& node, const std::string& context) {
+  LandmarkConfig config;
+  checkAllowedKeys(node, context,
+                   {"min_observations", "min_parallax_deg", "min_depth_m", "max_depth_m",
+                    "max_reprojection_px", "slot_corner_pixel_sigma"});
+  readInt(node, "min_observations", context, &config.min_observations);
+  readDouble(node, "min_parallax_deg", context, &config.min_parallax_deg);
+  readDouble(node, "min_depth_m", context, &config.min_depth_m);
+  readDouble(node, "max_depth_m", context, &config.max_depth_m);
+  readDouble(node, "max_reprojection_px", context, &config.max_reprojection_px);
+  readDouble(node, "slot_corner_pixel_sigma", context, &config.slot_corner_pixel_sigma);
+  if (config.min_observations < 2)
+    throw std::invalid_argument(context + ".min_observations: expected an integer >= 2");
+  if (config.min_parallax_deg < 0.0)
+    throw std::invalid_argument(context + ".min_parallax_deg: expected a number >= 0");
+  requirePositive(config.min_depth_m, context + ".min_depth_m");
+  if (!(config.max_depth_m > config.min_depth_m))
+    throw std::invalid_argument(context + ".max_depth_m: expected a number > min_depth_m");
+  requirePositive(config.max_reprojection_px, context + ".max_reprojection_px");
+  requirePositive(config.slot_corner_pixel_sigma, context + ".slot_corner_pixel_sigma");
+  return config;
+}
+
+SlotPipelineConfig parseSlots(const YAML::Node& node, const std::string& context) {
+  SlotPipelineConfig config;
+  checkAllowedKeys(
+      node, context,
+      {"enabled", "source", "min_confidence", "max_time_offset_s", "tracking", "detector"});
+  readBool(node, "enabled", context, &config.enabled);
+  readString(node, "source", context, &config.source, {"detections", "slots", "detector"});
+  readDouble(node, "min_confidence", context, &config.min_confidence);
+  readDouble(node, "max_time_offset_s", context, &config.max_time_offset_s);
+  if (config.min_confidence < 0.0 || config.min_confidence > 1.0)
+    throw std::invalid_argument(context + ".min_confidence: expected a number in [0, 1]");
+  if (config.max_time_offset_s < 0.0)
+    throw std::invalid_argument(context + ".max_time_offset_s: expected a number >= 0");
+  if (node["detector"]) {
+    if (!node["detector"].IsMap())
+      throw std::invalid_argument(context + ".detector: expected a map (e.g. {type: classical})");
+    config.detector_yaml = YAML::Dump(node["detector"]);
+  }
+  config.tracking = perception::SlotTrackerOptions::fromYaml(block(node, "tracking", context),
+                                                             context + ".tracking");
+  return config;
+}
+
+FailureConfig parseFailure(const YAML::Node& node, const std::string& context) {
+  FailureConfig config;
+  checkAllowedKeys(
+      node, context,
+      {"max_accel_bias", "max_gyro_bias", "max_speed", "max_position_jump_m",
+       "max_rotation_jump_deg", "min_tracked_features", "min_tracked_frames", "max_resets"});
+  readDouble(node, "max_accel_bias", context, &config.max_accel_bias);
+  readDouble(node, "max_gyro_bias", context, &config.max_gyro_bias);
+  readDouble(node, "max_speed", context, &config.max_speed);
+  readDouble(node, "max_position_jump_m", context, &config.max_position_jump_m);
+  readDouble(node, "max_rotation_jump_deg", context, &config.max_rotation_jump_deg);
+  readInt(node, "min_tracked_features", context, &config.min_tracked_features);
+  readInt(node, "min_tracked_frames", context, &config.min_tracked_frames);
+  readInt(node, "max_resets", context, &config.max_resets);
+  requirePositive(config.max_accel_bias, context + ".max_accel_bias");
+  requirePositive(config.max_gyro_bias, context + ".max_gyro_bias");
+  requirePositive(config.max_speed, context + ".max_speed");
+  requirePositive(config.max_position_jump_m, context + ".max_position_jump_m");
+  requirePositive(config.max_rotation_jump_deg, context + ".max_rotation_jump_deg");
+  if (config.min_tracked_features < 0 || config.min_tracked_frames < 1 || config.max_resets < 0)
+    throw std::invalid_argument(context +
+                                ": min_tracked_features and max_resets must be >= 0, "
+                                "min_tracked_frames >= 1");
+  return config;
+}
+
+}  // namespace
+
+BackendConfig::BackendConfig() {
+  // A window of ~11 frames and a few hundred inverse depths: the Schur complement on the
+  // landmarks makes the reduced system tiny (VINS uses the same). Iterations are capped
+  // instead of wall time so that a run is deterministic.
+  solver.linear_solver = "DENSE_SCHUR";
+  solver.max_iterations = 8;
+  solver.function_tolerance = 1e-6;
+  batch_solver.linear_solver = "SPARSE_SCHUR";
+  batch_solver.max_iterations = 100;
+  batch_solver.function_tolerance = 1e-8;
+}
+
+SlidingWindowConfig SlidingWindowConfig::fromYaml(const YAML::Node& node,
+                                                  const std::string& context) {
+  if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map at the top level");
+  checkAllowedKeys(node, context,
+                   {"method", "estimator", "frontend", "backend", "factors", "landmarks", "slots",
+                    "init", "failure"});
+  SlidingWindowConfig config;
+  readString(node, "method", context, &config.method, {});
+  config.frontend =
+      frontend::FrontendConfig::fromYaml(block(node, "frontend", context), context + ".frontend");
+  config.backend = parseBackend(block(node, "backend", context), context + ".backend");
+  const std::string factors_context = context + ".factors";
+  const YAML::Node factors = block(node, "factors", context);
+  checkAllowedKeys(factors, factors_context,
+                   {"reprojection", "imu_wss", "marginalization_prior", "ps_registration"});
+  config.reprojection = factors::ReprojectionConfig::fromYaml(
+      block(factors, "reprojection", factors_context), factors_context + ".reprojection");
+  config.imu_wss = factors::ImuWssConfig::fromYaml(block(factors, "imu_wss", factors_context),
+                                                   factors_context + ".imu_wss");
+  {
+    const std::string sub = factors_context + ".marginalization_prior";
+    const YAML::Node marg = block(factors, "marginalization_prior", factors_context);
+    checkAllowedKeys(marg, sub, {"enabled", "eigenvalue_threshold"});
+    readBool(marg, "enabled", sub, &config.marginalization.enabled);
+    readDouble(marg, "eigenvalue_threshold", sub, &config.marginalization.eigenvalue_threshold);
+    requirePositive(config.marginalization.eigenvalue_threshold, sub + ".eigenvalue_threshold");
+  }
+  {
+    const YAML::Node noise =
+        block(block(factors, "imu_wss", factors_context), "noise", factors_context + ".imu_wss");
+    for (const char* key : {"gyro_noise_density", "accel_noise_density", "gyro_bias_random_walk",
+                            "accel_bias_random_walk"})
+      if (noise[key]) config.imu_noise_from_dataset = false;
+  }
+  config.ps_registration = factors::PsRegistrationConfig::fromYaml(
+      block(factors, "ps_registration", factors_context), factors_context + ".ps_registration");
+  if (!config.imu_wss.enabled)
+    throw std::invalid_argument(factors_context +
+                                ".imu_wss.enabled: the sliding-window estimator needs the "
+                                "inertial factor (set use_wss: false for IMU only)");
+  if (config.ps_registration.use_corners)
+    throw std::invalid_argument(factors_context +
+                                ".ps_registration.use_corners: the sliding-window estimator "
+                                "uses the paper's centre variant (use_corners: false)");
+  config.landmarks = parseLandmarks(block(node, "landmarks", context), context + ".landmarks");
+  config.slots = parseSlots(block(node, "slots", context), context + ".slots");
+  config.init = InitConfig::fromYaml(node["init"], context + ".init");
+  config.failure = parseFailure(block(node, "failure", context), context + ".failure");
+  return config;
+}
+
+}  // namespace vipsodom::odometry

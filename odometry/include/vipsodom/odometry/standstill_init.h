@@ -1,0 +1,117 @@
+// Initialization of a car's inertial state from the start of a run (issue 6).
+//
+// Standstill (the normal case: a car starts parked): the longest prefix of the run in which
+// the IMU is still and the wheel reports 0 gives
+//   - gravity direction from the mean specific force (roll and pitch),
+//   - gyro bias = mean angular rate (the car does not turn),
+//   - the accel bias component along gravity from the magnitude of the mean specific force
+//     (|f| − g); the horizontal components are not observable at rest (they are
+//     indistinguishable from a tilt of atan(|b_h| / g)) and are set to 0,
+//   - zero velocity, position 0, yaw 0.
+// The world frame is the gravity-aligned frame at the first pose: z up (gravity along −z),
+// yaw of the body x axis 0, origin at the body (IMU) origin.
+//
+// Moving start (fallback when the run starts while driving): the wheel speed gives the body
+// velocity under the non-holonomic assumption (the wheel contact point moves along the body
+// x axis), and gravity is the mean specific force minus the body acceleration predicted from
+// the wheel speed (forward acceleration from the slope of the wheel speed over the window,
+// centripetal ω × v_b and lever-arm ω̇ × p_b_o from the gyro). See initializeMovingStart() for the
+// approximations.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "vipsodom/datasets/dataset_format.h"
+#include "vipsodom/datasets/measurements.h"
+
+namespace YAML {
+class Node;
+}
+
+namespace vipsodom::odometry {
+
+// The `init:` block of a method config. Every key is optional; defaults below.
+struct InitConfig {
+  // Shortest standstill accepted (s). The simulator starts with ≥ 1 s of standstill.
+  double min_duration_s = 0.5;
+  // Longest prefix used (s); ≤ 0 = the whole standstill. Longer averages reduce the gyro
+  // bias noise (σ = gyro noise density / √T) but the bias random walk makes very long
+  // windows pointless.
+  double max_duration_s = 0.0;
+  // The standstill is grown in blocks of this length (s); a block is accepted while its own
+  // spread and its mean stay within the thresholds below.
+  double block_s = 0.2;
+  // Per-axis standard deviation of the samples inside the first min_duration_s and inside
+  // every block: an idling car vibrates, a moving one does not stay this quiet for long.
+  // BMI088 white noise at 100 Hz is 2.4e-3 rad/s and 0.017 m/s² per sample: the defaults
+  // leave ~4-6× headroom for engine vibration.
+  double max_gyro_std = 0.01;  // rad/s
+  double max_accel_std = 0.1;  // m/s²
+  // A block ends the standstill when its mean leaves the running mean of the accepted prefix
+  // by more than this (per axis): the start of the motion shows as a slowly growing
+  // acceleration long before the wheel sensor leaves 0 (it reports 0 below min_speed).
+  // 0.05 m/s² of unnoticed acceleration tilts gravity by at most 0.3°.
+  double max_gyro_mean_change = 0.005;  // rad/s
+  double max_accel_mean_change = 0.05;  // m/s²
+  // Moving start: use the wheel-speed based initialization when there is no standstill.
+  bool allow_moving_start = true;
+  // Window (s) of the moving start: the wheel must report a non-zero speed throughout.
+  double moving_window_s = 0.5;
+
+  // Reads the `init:` block (a missing or null node gives the defaults). Unknown keys and
+  // invalid values throw std::invalid_argument naming "<context>.<key>".
+  static InitConfig fromYaml(const YAML::Node& node, const std::string& context = "init");
+  // Throws std::invalid_argument naming the first invalid field.
+  void validate(const std::string& context = "init") const;
+};
+
+struct InitResult {
+  bool found = false;
+  std::string mode;      // "standstill" | "moving" | "" (not found)
+  double t_start = 0.0;  // first sample used
+  double t_end = 0.0;    // the state below holds at this time (last sample used)
+  Eigen::Quaterniond q_w_b = Eigen::Quaterniond::Identity();
+  Eigen::Vector3d v_w_b = Eigen::Vector3d::Zero();  // 0 for a standstill
+  Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();
+  Eigen::Vector3d accel_bias = Eigen::Vector3d::Zero();
+  // 1σ uncertainty of the estimate, for a filter's initial covariance: roll/pitch (rad),
+  // gyro bias (rad/s, per axis), velocity (m/s, per axis).
+  double tilt_sigma = 0.0;
+  double gyro_bias_sigma = 0.0;
+  double velocity_sigma = 0.0;
+  int samples = 0;      // IMU samples used
+  std::string message;  // what was found, or why nothing was
+};
+
+// Rotation with body "up" (the unit specific force at rest) mapped onto world +z and the
+// yaw of the body x axis 0. `f_b` must be non-zero.
+Eigen::Quaterniond gravityAlignedAttitude(const Eigen::Vector3d& f_b);
+
+// Standstill at the start of `imu` (time ordered). `wheel` may be empty (IMU only); when
+// present, every wheel sample inside the standstill must read 0. `gravity` is the magnitude
+// (m/s²), e.g. DatasetCalib::gravity.
+InitResult detectStandstill(const std::vector<datasets::ImuSample>& imu,
+                            const std::vector<datasets::WheelSample>& wheel, double gravity,
+                            const InitConfig& config);
+
+// Moving start from the first window of `config.moving_window_s` at or after `t_from` in
+// which every wheel sample is non-zero. Approximations: the wheel frame is aligned with the
+// body frame (speed along body x of the contact point p_b_o), no side slip (lateral and
+// vertical velocity of the contact point 0), constant roll/pitch over the window, the
+// forward acceleration and the angular acceleration are the least-squares slopes of the wheel
+// speed and of the gyro over the window (constant over it), gyro and accel biases 0 (the gyro
+// bias then enters the centripetal term: 1 °/s at 3 m/s ≈ 0.05 m/s², 0.3° of tilt), and the
+// wheel's scale error goes straight into the velocity.
+InitResult initializeMovingStart(const std::vector<datasets::ImuSample>& imu,
+                                 const std::vector<datasets::WheelSample>& wheel,
+                                 const Eigen::Vector3d& p_b_o, double gravity,
+                                 const InitConfig& config, double t_from = -1e300);
+
+// Standstill first; without one (and with allow_moving_start) the moving start. Throws
+// std::invalid_argument for a dataset without IMU samples.
+InitResult initializeFromDataset(const datasets::Dataset& dataset, const InitConfig& config);
+
+}  // namespace vipsodom::odometry

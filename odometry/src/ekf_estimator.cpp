@@ -1,0 +1,494 @@
+#include "vipsodom/odometry/ekf_estimator.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <boost/math/distributions/chi_squared.hpp>
+#include <chrono>
+#include <cmath>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include "vipsodom/factors/pose_yaml.h"
+#include "vipsodom/graph/so3.h"
+#include "yaml_values.h"
+
+namespace vipsodom::odometry {
+
+using datasets::ImuSample;
+using datasets::WheelSample;
+using Eigen::Matrix3d;
+using Eigen::Quaterniond;
+using Eigen::Vector3d;
+
+// ---------------------------------------------------------------------------------------------
+// Config
+
+EkfConfig EkfConfig::fromYaml(const YAML::Node& node, const std::string& context) {
+  EkfConfig c;
+  if (!node || node.IsNull()) return c;
+  factors::checkAllowedKeys(
+      node, context,
+      {"imu_noise_scale", "wss_sigma", "nhc", "nhc_lateral_sigma", "nhc_vertical_sigma", "zupt",
+       "zupt_sigma", "zupt_max_gyro", "gate_probability", "accel_bias_prior_sigma",
+       "gyro_bias_prior_sigma", "max_accel_bias", "max_gyro_bias", "max_speed"});
+  using yaml_values::readBool;
+  using yaml_values::readDouble;
+  readDouble(node, "imu_noise_scale", context, &c.imu_noise_scale);
+  readDouble(node, "wss_sigma", context, &c.wss_sigma);
+  readBool(node, "nhc", context, &c.nhc);
+  readDouble(node, "nhc_lateral_sigma", context, &c.nhc_lateral_sigma);
+  readDouble(node, "nhc_vertical_sigma", context, &c.nhc_vertical_sigma);
+  readBool(node, "zupt", context, &c.zupt);
+  readDouble(node, "zupt_sigma", context, &c.zupt_sigma);
+  readDouble(node, "zupt_max_gyro", context, &c.zupt_max_gyro);
+  readDouble(node, "gate_probability", context, &c.gate_probability);
+  readDouble(node, "accel_bias_prior_sigma", context, &c.accel_bias_prior_sigma);
+  readDouble(node, "gyro_bias_prior_sigma", context, &c.gyro_bias_prior_sigma);
+  readDouble(node, "max_accel_bias", context, &c.max_accel_bias);
+  readDouble(node, "max_gyro_bias", context, &c.max_gyro_bias);
+  readDouble(node, "max_speed", context, &c.max_speed);
+  c.validate(context);
+  return c;
+}
+
+void EkfConfig::validate(const std::string& context) const {
+  auto positive = [&](double v, const char* key) {
+    if (!(v > 0.0))
+      throw std::invalid_argument(context + "." + key + ": must be > 0 (got " + std::to_string(v) +
+                                  ")");
+  };
+  positive(imu_noise_scale, "imu_noise_scale");
+  positive(wss_sigma, "wss_sigma");
+  positive(nhc_lateral_sigma, "nhc_lateral_sigma");
+  positive(nhc_vertical_sigma, "nhc_vertical_sigma");
+  positive(zupt_sigma, "zupt_sigma");
+  positive(zupt_max_gyro, "zupt_max_gyro");
+  positive(gate_probability, "gate_probability");
+  positive(accel_bias_prior_sigma, "accel_bias_prior_sigma");
+  positive(gyro_bias_prior_sigma, "gyro_bias_prior_sigma");
+  positive(max_accel_bias, "max_accel_bias");
+  positive(max_gyro_bias, "max_gyro_bias");
+  positive(max_speed, "max_speed");
+}
+
+EkfEstimator::EkfEstimator(const EkfConfig& config, const InitConfig& init)
+    : config_(config), init_(init) {
+  config_.validate();
+  init_.validate();
+}
+
+std::unique_ptr<EkfEstimator> EkfEstimator::fromMethodConfig(const YAML::Node& method_config,
+                                                             const std::string& context) {
+  if (!method_config || !method_config.IsMap())
+    throw std::invalid_argument(context + ": expected a map (a method config)");
+  static const std::set<std::string> kTopLevel = {"method", "estimator", "description", "ekf",
+                                                  "init"};
+  for (const auto& item : method_config) {
+    const auto key = item.first.as<std::string>();
+    if (kTopLevel.count(key)) continue;
+    throw std::invalid_argument(context + ": " + key +
+                                ": unknown top-level key for estimator 'ekf' (accepted: "
+                                "method, estimator, description, ekf, init)");
+  }
+  return std::make_unique<EkfEstimator>(
+      EkfConfig::fromYaml(method_config["ekf"], context + ": ekf"),
+      InitConfig::fromYaml(method_config["init"], context + ": init"));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Filter
+
+namespace {
+
+constexpr int kP = 0, kV = 3, kTh = 6, kBa = 9, kBg = 12;
+using Mat15 = Eigen::Matrix<double, 15, 15>;
+using Vec15 = Eigen::Matrix<double, 15, 1>;
+
+struct ImuReading {
+  Vector3d gyro = Vector3d::Zero();
+  Vector3d accel = Vector3d::Zero();
+};
+
+// Thrown inside the filter on divergence; run() turns it into RunOutput::failed.
+struct Divergence {
+  std::string reason;
+};
+
+class ErrorStateFilter {
+ public:
+  ErrorStateFilter(const EkfConfig& config, const datasets::Dataset& dataset)
+      : config_(config), imu_(dataset.imu), p_b_o_(dataset.calib.wheel.p_b_o) {
+    g_w_ = Vector3d(0.0, 0.0, -dataset.calib.gravity);
+    const double s = config.imu_noise_scale;
+    var_accel_ = std::pow(s * dataset.calib.imu.accel_noise_density, 2);
+    var_gyro_ = std::pow(s * dataset.calib.imu.gyro_noise_density, 2);
+    var_accel_bias_ = std::pow(s * dataset.calib.imu.accel_random_walk, 2);
+    var_gyro_bias_ = std::pow(s * dataset.calib.imu.gyro_random_walk, 2);
+    for (int dof = 1; dof <= 3; ++dof)
+      chi2_gate_[dof] =
+          config.gate_probability >= 1.0
+              ? std::numeric_limits<double>::infinity()
+              : boost::math::quantile(boost::math::chi_squared(dof), config.gate_probability);
+  }
+
+  void initialize(const InitResult& init, const InitConfig& init_config) {
+    (void)init_config;
+    t_ = init.t_end;
+    k_ = 0;
+    while (k_ + 1 < imu_.size() && imu_[k_ + 1].t <= t_) ++k_;
+    p_.setZero();
+    v_ = init.v_w_b;
+    q_ = init.q_w_b.normalized();
+    ba_ = init.accel_bias;
+    bg_ = init.gyro_bias;
+
+    P_.setZero();
+    const double g = -g_w_.z();
+    const Vector3d up_b = q_.conjugate() * Vector3d::UnitZ();
+    const Matrix3d vertical = up_b * up_b.transpose();
+    const Matrix3d horizontal = Matrix3d::Identity() - vertical;
+    constexpr double kYawSigma = 1e-4;  // yaw 0 defines the world frame
+    P_.block<3, 3>(kP, kP) = Matrix3d::Identity() * 1e-12;
+    if (init.mode == "standstill") {
+      // At rest only R_w_bᵀ g + b_a is observed: an error δθ of the tilt comes with
+      // δb_a = −[u]× δθ (u = g·up_b), so P holds them correlated; the horizontal bias itself
+      // is as uncertain as its prior.
+      const double sigma_h = std::hypot(config_.accel_bias_prior_sigma / g, init.tilt_sigma);
+      const Matrix3d P_th = sigma_h * sigma_h * horizontal + kYawSigma * kYawSigma * vertical;
+      const Matrix3d U = graph_skew(g * up_b);
+      const double sigma_free = std::max(init.tilt_sigma * g, 1e-3);
+      P_.block<3, 3>(kTh, kTh) = P_th;
+      P_.block<3, 3>(kBa, kBa) =
+          U * P_th * U.transpose() + sigma_free * sigma_free * Matrix3d::Identity();
+      P_.block<3, 3>(kTh, kBa) = P_th * U;
+      P_.block<3, 3>(kBa, kTh) = P_.block<3, 3>(kTh, kBa).transpose();
+      P_.block<3, 3>(kV, kV) = Matrix3d::Identity() * std::pow(config_.zupt_sigma, 2);
+      const double sigma_bg = std::max(init.gyro_bias_sigma, 1e-4);
+      P_.block<3, 3>(kBg, kBg) = Matrix3d::Identity() * sigma_bg * sigma_bg;
+    } else {
+      P_.block<3, 3>(kTh, kTh) =
+          init.tilt_sigma * init.tilt_sigma * horizontal + kYawSigma * kYawSigma * vertical;
+      P_.block<3, 3>(kBa, kBa) = Matrix3d::Identity() * std::pow(config_.accel_bias_prior_sigma, 2);
+      const double sigma_v = std::max(init.velocity_sigma, 0.05);
+      P_.block<3, 3>(kV, kV) = Matrix3d::Identity() * sigma_v * sigma_v;
+      P_.block<3, 3>(kBg, kBg) = Matrix3d::Identity() * std::pow(config_.gyro_bias_prior_sigma, 2);
+    }
+  }
+
+  double time() const { return t_; }
+  const Vector3d& position() const { return p_; }
+  const Quaterniond& attitude() const { return q_; }
+
+  // Propagates the nominal state and P to time t (≥ time(), ≤ the last IMU sample).
+  void propagateTo(double t) {
+    while (t_ < t) {
+      const bool has_next = k_ + 1 < imu_.size();
+      const double t_next = has_next ? imu_[k_ + 1].t : std::numeric_limits<double>::infinity();
+      const double t1 = std::min(t, t_next);
+      const ImuReading m0 = readingAt(t_);
+      const ImuReading m1 =
+          t1 == t_next ? ImuReading{imu_[k_ + 1].gyro, imu_[k_ + 1].accel} : readingAt(t1);
+      integrate(m0, m1, t1 - t_);
+      t_ = t1;
+      if (t1 == t_next) ++k_;
+    }
+  }
+
+  // The IMU reading at the current time (linear interpolation between samples).
+  ImuReading currentReading() const { return readingAt(t_); }
+
+  // Wheel sample at the current time. Returns which update was tried.
+  void wheelUpdate(double speed) {
+    const ImuReading m = currentReading();
+    const Vector3d omega = m.gyro - bg_;
+    if (speed != 0.0) {
+      wheelPointUpdate(omega, 0, speed, config_.wss_sigma, &stats_wss_);
+      if (config_.nhc) nhcUpdate(omega);
+      return;
+    }
+    if (config_.zupt && omega.norm() < config_.zupt_max_gyro) {
+      // Stopped: v_w_b = 0 (the wheel contact point is then at rest too).
+      Eigen::Matrix<double, 3, 15> H = Eigen::Matrix<double, 3, 15>::Zero();
+      H.block<3, 3>(0, kV) = Matrix3d::Identity();
+      const Vector3d r = -v_;
+      if (update<3>(r, H, Matrix3d::Identity() * std::pow(config_.zupt_sigma, 2))) ++stats_zupt_;
+      return;
+    }
+    // A zero reading while turning or rolling below the sensor's min_speed: no speed
+    // information, but the contact point still does not slip.
+    ++stats_dropouts_;
+    if (config_.nhc) nhcUpdate(omega);
+  }
+
+  // Throws Divergence when the state is no longer plausible.
+  void checkHealth() const {
+    auto finite = [](const auto& m) { return m.allFinite(); };
+    std::ostringstream why;
+    why.precision(4);
+    if (!finite(p_) || !finite(v_) || !finite(q_.coeffs()) || !finite(ba_) || !finite(bg_) ||
+        !finite(P_))
+      why << "non-finite state or covariance";
+    else if (ba_.norm() > config_.max_accel_bias)
+      why << "implausible accel bias |b_a| = " << ba_.norm() << " m/s² (ekf.max_accel_bias "
+          << config_.max_accel_bias << ")";
+    else if (bg_.norm() > config_.max_gyro_bias)
+      why << "implausible gyro bias |b_g| = " << bg_.norm() << " rad/s (ekf.max_gyro_bias "
+          << config_.max_gyro_bias << ")";
+    else if (v_.norm() > config_.max_speed)
+      why << "implausible speed " << v_.norm() << " m/s (ekf.max_speed " << config_.max_speed
+          << ")";
+    else
+      return;
+    throw Divergence{why.str()};
+  }
+
+  void fillStats(std::map<std::string, double>* stats) const {
+    (*stats)["wss_updates"] = stats_wss_;
+    (*stats)["nhc_updates"] = stats_nhc_;
+    (*stats)["zupt_updates"] = stats_zupt_;
+    (*stats)["wheel_dropouts"] = stats_dropouts_;
+    (*stats)["gated_updates"] = stats_gated_;
+    (*stats)["final_accel_bias_norm"] = ba_.norm();
+    (*stats)["final_gyro_bias_norm"] = bg_.norm();
+  }
+
+  const Vector3d& accelBias() const { return ba_; }
+  const Vector3d& gyroBias() const { return bg_; }
+  const Vector3d& velocity() const { return v_; }
+  const Mat15& covariance() const { return P_; }
+
+ private:
+  static Matrix3d graph_skew(const Vector3d& v) { return so3::skew(v); }
+
+  ImuReading readingAt(double t) const {
+    const ImuSample& a = imu_[k_];
+    if (k_ + 1 >= imu_.size() || t <= a.t) return {a.gyro, a.accel};
+    const ImuSample& b = imu_[k_ + 1];
+    const double s = std::clamp((t - a.t) / (b.t - a.t), 0.0, 1.0);
+    return {(1 - s) * a.gyro + s * b.gyro, (1 - s) * a.accel + s * b.accel};
+  }
+
+  void integrate(const ImuReading& m0, const ImuReading& m1, double dt) {
+    if (!(dt > 0.0)) return;
+    const Vector3d w0 = m0.gyro - bg_, w1 = m1.gyro - bg_;
+    const Vector3d a0 = m0.accel - ba_, a1 = m1.accel - ba_;
+    const Vector3d w_mid = 0.5 * (w0 + w1);
+    const Vector3d a_mid = 0.5 * (a0 + a1);
+    const Matrix3d R0 = q_.toRotationMatrix();
+    const Quaterniond q1 = (q_ * so3::exp(w_mid * dt)).normalized();
+    const Matrix3d R1 = q1.toRotationMatrix();
+    const Matrix3d R_mid = (q_ * so3::exp(0.5 * dt * w_mid)).toRotationMatrix();
+    const Vector3d acc_w = 0.5 * (R0 * a0 + R1 * a1) + g_w_;
+    p_ += v_ * dt + 0.5 * acc_w * dt * dt;
+    v_ += acc_w * dt;
+    q_ = q1;
+
+    // Error-state transition, second order in dt.
+    Mat15 A = Mat15::Zero();
+    A.block<3, 3>(kP, kV) = Matrix3d::Identity();
+    A.block<3, 3>(kV, kTh) = -R_mid * so3::skew(a_mid);
+    A.block<3, 3>(kV, kBa) = -R_mid;
+    A.block<3, 3>(kTh, kTh) = -so3::skew(w_mid);
+    A.block<3, 3>(kTh, kBg) = -Matrix3d::Identity();
+    const Mat15 Adt = A * dt;
+    const Mat15 Phi = Mat15::Identity() + Adt + 0.5 * Adt * Adt;
+    // G Q_c Gᵀ is diagonal: R σ_a² I Rᵀ = σ_a² I for the velocity.
+    Vec15 q_c;
+    q_c << Vector3d::Zero(), Vector3d::Constant(var_accel_), Vector3d::Constant(var_gyro_),
+        Vector3d::Constant(var_accel_bias_), Vector3d::Constant(var_gyro_bias_);
+    const Mat15 Qc = q_c.asDiagonal();
+    // Trapezoid over the step: (Φ Q_c Φᵀ + Q_c)·dt/2.
+    P_ = Phi * P_ * Phi.transpose() + 0.5 * dt * (Phi * Qc * Phi.transpose() + Qc);
+    P_ = 0.5 * (P_ + P_.transpose());
+  }
+
+  // Velocity of the wheel contact point in the body (= wheel) frame and its Jacobian rows.
+  void wheelPointModel(const Vector3d& omega, Vector3d* u, Eigen::Matrix<double, 3, 15>* H) const {
+    const Matrix3d R_b_w = q_.toRotationMatrix().transpose();
+    const Vector3d v_b = R_b_w * v_;
+    *u = v_b + omega.cross(p_b_o_);
+    H->setZero();
+    H->block<3, 3>(0, kV) = R_b_w;
+    H->block<3, 3>(0, kTh) = so3::skew(v_b);
+    H->block<3, 3>(0, kBg) = so3::skew(p_b_o_);
+  }
+
+  void wheelPointUpdate(const Vector3d& omega, int axis, double z, double sigma, int* counter) {
+    Vector3d u;
+    Eigen::Matrix<double, 3, 15> H3;
+    wheelPointModel(omega, &u, &H3);
+    Eigen::Matrix<double, 1, 15> H = H3.row(axis);
+    Eigen::Matrix<double, 1, 1> r, R;
+    r << z - u[axis];
+    R << sigma * sigma;
+    if (update<1>(r, H, R)) ++*counter;
+  }
+
+  void nhcUpdate(const Vector3d& omega) {
+    Vector3d u;
+    Eigen::Matrix<double, 3, 15> H3;
+    wheelPointModel(omega, &u, &H3);
+    Eigen::Matrix<double, 2, 15> H = H3.bottomRows<2>();
+    const Eigen::Vector2d r = -u.tail<2>();
+    Eigen::Matrix2d R = Eigen::Matrix2d::Zero();
+    R(0, 0) = config_.nhc_lateral_sigma * config_.nhc_lateral_sigma;
+    R(1, 1) = config_.nhc_vertical_sigma * config_.nhc_vertical_sigma;
+    if (update<2>(r, H, R)) ++stats_nhc_;
+  }
+
+  template <int M>
+  bool update(const Eigen::Matrix<double, M, 1>& r, const Eigen::Matrix<double, M, 15>& H,
+              const Eigen::Matrix<double, M, M>& R) {
+    const Eigen::Matrix<double, 15, M> PHt = P_ * H.transpose();
+    const Eigen::Matrix<double, M, M> S = H * PHt + R;
+    const Eigen::LDLT<Eigen::Matrix<double, M, M>> S_ldlt(S);
+    if (S_ldlt.info() != Eigen::Success) throw Divergence{"singular innovation covariance"};
+    const double chi2 = r.dot(S_ldlt.solve(r));
+    if (!(chi2 <= chi2_gate_[M])) {
+      ++stats_gated_;
+      return false;
+    }
+    const Eigen::Matrix<double, 15, M> K = S_ldlt.solve(PHt.transpose()).transpose();
+    const Vec15 dx = K * r;
+    const Mat15 IKH = Mat15::Identity() - K * H;
+    P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();
+    inject(dx);
+    return true;
+  }
+
+  void inject(const Vec15& dx) {
+    p_ += dx.segment<3>(kP);
+    v_ += dx.segment<3>(kV);
+    const Vector3d dtheta = dx.segment<3>(kTh);
+    q_ = (q_ * so3::exp(dtheta)).normalized();
+    ba_ += dx.segment<3>(kBa);
+    bg_ += dx.segment<3>(kBg);
+    // Reset of the error state onto the new nominal (Solà eq. 287): G_θ = I − [δθ/2]×.
+    Mat15 G = Mat15::Identity();
+    G.block<3, 3>(kTh, kTh) -= so3::skew(0.5 * dtheta);
+    P_ = G * P_ * G.transpose();
+    P_ = 0.5 * (P_ + P_.transpose());
+  }
+
+  const EkfConfig& config_;
+  const std::vector<ImuSample>& imu_;
+  Vector3d p_b_o_;
+  Vector3d g_w_;
+  double var_accel_ = 0, var_gyro_ = 0, var_accel_bias_ = 0, var_gyro_bias_ = 0;
+  double chi2_gate_[4] = {0, 0, 0, 0};
+
+  double t_ = 0.0;
+  std::size_t k_ = 0;  // imu_[k_].t ≤ t_ < imu_[k_ + 1].t
+  Vector3d p_ = Vector3d::Zero(), v_ = Vector3d::Zero();
+  Quaterniond q_ = Quaterniond::Identity();
+  Vector3d ba_ = Vector3d::Zero(), bg_ = Vector3d::Zero();
+  Mat15 P_ = Mat15::Zero();
+
+  int stats_wss_ = 0, stats_nhc_ = 0, stats_zupt_ = 0, stats_dropouts_ = 0, stats_gated_ = 0;
+};
+
+using Clock = std::chrono::steady_clock;
+double seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+RunOutput EkfEstimator::run(const datasets::Dataset& dataset) {
+  if (dataset.imu.size() < 2)
+    throw std::invalid_argument("ekf: dataset '" + dataset.name + "' has fewer than 2 IMU samples");
+  if (dataset.wheel.empty())
+    throw std::invalid_argument(
+        "ekf: dataset '" + dataset.name +
+        "' has no wheel-speed samples; the EKF baseline needs WSS (IMU + WSS + NHC) and has no "
+        "IMU-only mode");
+  RunOutput out;
+  out.estimator = "ekf";
+  out.stage_names = {"propagation", "update"};
+
+  const InitResult init = initializeFromDataset(dataset, init_);
+  if (!init.found) {
+    out.failed = true;
+    out.failure_reason = "initialization failed: " + init.message;
+    out.events.push_back({dataset.imu.front().t, "failure", out.failure_reason});
+    return out;
+  }
+  out.events.push_back({init.t_end, "init", init.message});
+  out.stats["init_time"] = init.t_end;
+  out.stats["init_standstill"] = init.mode == "standstill" ? 1.0 : 0.0;
+
+  ErrorStateFilter filter(config_, dataset);
+  filter.initialize(init, init_);
+
+  const std::vector<WheelSample>& wheel = dataset.wheel;
+  const std::vector<double>& frames = dataset.camera_frame_times;
+  const double t_last_imu = dataset.imu.back().t;
+  std::size_t w = 0;
+  while (w < wheel.size() && wheel[w].t <= init.t_end) ++w;
+  double prop_s = 0.0, update_s = 0.0;
+  int frames_before_init = 0, frames_after_data = 0;
+  try {
+    for (double t_frame : frames) {
+      if (t_frame < init.t_end) {
+        // Before the end of a standstill the car stood at the initial pose; before a moving
+        // start there is no estimate.
+        if (init.mode == "standstill") {
+          out.trajectory.push_back({t_frame, Vector3d::Zero(), init.q_w_b});
+          out.frame_timings.push_back({t_frame, {0.0, 0.0}});
+        } else {
+          ++frames_before_init;
+        }
+        continue;
+      }
+      if (t_frame > t_last_imu) {
+        ++frames_after_data;
+        continue;
+      }
+      // Every wheel sample up to the frame first (a sample at the frame time included).
+      for (; w < wheel.size() && wheel[w].t <= t_frame; ++w) {
+        if (wheel[w].t > t_last_imu) break;
+        const auto t0 = Clock::now();
+        filter.propagateTo(wheel[w].t);
+        const auto t1 = Clock::now();
+        filter.wheelUpdate(wheel[w].speed);
+        filter.checkHealth();
+        const auto t2 = Clock::now();
+        prop_s += seconds(t0, t1);
+        update_s += seconds(t1, t2);
+      }
+      const auto t0 = Clock::now();
+      filter.propagateTo(t_frame);
+      filter.checkHealth();
+      prop_s += seconds(t0, Clock::now());
+      out.trajectory.push_back({t_frame, filter.position(), filter.attitude()});
+      out.frame_timings.push_back({t_frame, {prop_s, update_s}});
+      prop_s = update_s = 0.0;
+    }
+  } catch (const Divergence& d) {
+    std::ostringstream msg;
+    msg.precision(6);
+    msg << "diverged at t = " << filter.time() << ": " << d.reason;
+    out.failed = true;
+    out.failure_reason = msg.str();
+    out.events.push_back({filter.time(), "failure", out.failure_reason});
+  }
+  if (frames_before_init > 0)
+    out.events.push_back({init.t_end, "warning",
+                          std::to_string(frames_before_init) +
+                              " camera frames before the moving-start initialization have no "
+                              "pose"});
+  if (frames_after_data > 0)
+    out.events.push_back({t_last_imu, "warning",
+                          std::to_string(frames_after_data) +
+                              " camera frames after the last IMU sample have no pose"});
+  filter.fillStats(&out.stats);
+  out.stats["frames_before_init"] = frames_before_init;
+  out.stats["frames_after_data"] = frames_after_data;
+  out.stats["poses"] = static_cast<double>(out.trajectory.size());
+  return out;
+}
+
+}  // namespace vipsodom::odometry

@@ -1,0 +1,31 @@
+#include "vipsodom/odometry/estimator.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <stdexcept>
+
+#include "vipsodom/odometry/ekf_estimator.h"
+
+namespace vipsodom::odometry {
+
+std::unique_ptr<Estimator> makeEstimator(const YAML::Node& method_config,
+                                         const std::string& context) {
+  if (!method_config || !method_config.IsMap())
+    throw std::invalid_argument(context + ": expected a map (a method config)");
+  const YAML::Node kind_node = method_config["estimator"];
+  static const char* kAccepted = "accepted: sliding_window, ekf";
+  if (!kind_node) throw std::invalid_argument(context + ".estimator: missing (" + kAccepted + ")");
+  std::string kind;
+  try {
+    kind = kind_node.as<std::string>();
+  } catch (const YAML::Exception&) {
+    throw std::invalid_argument(context + ".estimator: expected a name (" + kAccepted + ")");
+  }
+  if (kind == "ekf") return EkfEstimator::fromMethodConfig(method_config, context);
+  if (kind == "sliding_window")
+    throw std::invalid_argument(context + ": estimator 'sliding_window' is not built yet");
+  throw std::invalid_argument(context + ".estimator: unknown estimator '" + kind + "' (" +
+                              kAccepted + ")");
+}
+
+}  // namespace vipsodom::odometry

@@ -42,6 +42,20 @@ std::string cornerMask(const std::array<bool, 4>& visible) {
   return mask;
 }
 
+// The 13 fields of slots.csv (no newline).
+void appendSlotFields(std::string* out, const BevSlotObservation& s) {
+  appendNumber(out, s.t);
+  *out += ',' + std::to_string(s.slot_id) + ',' + perception::toString(s.slot.type) + ',' +
+          perception::toString(s.slot.occupancy);
+  for (const Eigen::Vector2d& c : s.slot.corners_px) {
+    *out += ',';
+    appendNumber(out, c.x());
+    *out += ',';
+    appendNumber(out, c.y());
+  }
+  *out += ',' + cornerMask(s.slot.corner_visible);
+}
+
 // ---- csv reading --------------------------------------------------------------------------
 
 struct CsvRow {
@@ -294,18 +308,29 @@ void writeDataset(const std::string& directory, const Dataset& d,
   writeTimes((dir / "bev_frames.csv").string(), d.bev_frame_times);
   out = "# t,slot_id,type,occupancy,u0,v0,u1,v1,u2,v2,u3,v3,visible\n";
   for (const BevSlotObservation& s : d.bev_slots) {
-    appendNumber(&out, s.t);
-    out += ',' + std::to_string(s.slot_id) + ',' + perception::toString(s.slot.type) + ',' +
-           perception::toString(s.slot.occupancy);
-    for (const Eigen::Vector2d& c : s.slot.corners_px) {
-      out += ',';
-      appendNumber(&out, c.x());
-      out += ',';
-      appendNumber(&out, c.y());
-    }
-    out += ',' + cornerMask(s.slot.corner_visible) + '\n';
+    appendSlotFields(&out, s);
+    out += '\n';
   }
   writeFileAtomically((dir / "slots.csv").string(), out);
+
+  if (!d.bev_slot_detections.empty()) {
+    if (!d.bev_slot_detection_truth_ids.empty() &&
+        d.bev_slot_detection_truth_ids.size() != d.bev_slot_detections.size())
+      throw std::invalid_argument(
+          "writeDataset: bev_slot_detection_truth_ids must be empty or parallel to "
+          "bev_slot_detections");
+    out = "# t,slot_id,type,occupancy,u0,v0,u1,v1,u2,v2,u3,v3,visible,confidence,truth_id\n";
+    for (size_t i = 0; i < d.bev_slot_detections.size(); ++i) {
+      const BevSlotObservation& s = d.bev_slot_detections[i];
+      appendSlotFields(&out, s);
+      out += ',';
+      appendNumber(&out, s.slot.confidence);
+      const int truth =
+          d.bev_slot_detection_truth_ids.empty() ? -1 : d.bev_slot_detection_truth_ids[i];
+      out += ',' + std::to_string(truth) + '\n';
+    }
+    writeFileAtomically((dir / "slot_detections.csv").string(), out);
+  }
 
   if (!d.world_slots.empty()) {
     out = "# id,type,occupancy,x0,y0,x1,y1,x2,y2,x3,y3\n";
@@ -354,6 +379,25 @@ perception::SlotType typeFromString(const std::string& path, int line, const std
   } catch (const std::invalid_argument& e) {
     throw DatasetFormatError(path, line, e.what());
   }
+}
+
+// The 13 fields of slots.csv (the time is checked by the caller).
+BevSlotObservation parseSlotFields(const std::string& path, const CsvRow& row) {
+  BevSlotObservation s;
+  s.t = toDouble(path, row, 0, "t");
+  s.slot_id = static_cast<int>(toInteger(path, row, 1, "slot_id"));
+  s.slot.type = typeFromString(path, row.line, row.fields[2]);
+  s.slot.occupancy = occupancyFromString(path, row.line, row.fields[3]);
+  static const char* names[8] = {"u0", "v0", "u1", "v1", "u2", "v2", "u3", "v3"};
+  for (int c = 0; c < 4; ++c)
+    s.slot.corners_px[c] = {toDouble(path, row, 4 + 2 * c, names[2 * c]),
+                            toDouble(path, row, 5 + 2 * c, names[2 * c + 1])};
+  const std::string& mask = row.fields[12];
+  if (mask.size() != 4 || mask.find_first_not_of("01") != std::string::npos)
+    throw DatasetFormatError(path, row.line,
+                             "visible: expected 4 characters of 0/1, got '" + mask + "'");
+  for (int c = 0; c < 4; ++c) s.slot.corner_visible[c] = mask[c] == '1';
+  return s;
 }
 
 }  // namespace
@@ -426,23 +470,25 @@ Dataset readDataset(const std::string& directory) {
   if (fs::exists(path)) {
     previous = -INFINITY;
     for (const CsvRow& row : readCsv(path, 13)) {
-      BevSlotObservation s;
-      s.t = toDouble(path, row, 0, "t");
+      d.bev_slots.push_back(parseSlotFields(path, row));
+      checkTime(path, row.line, previous, d.bev_slots.back().t, false);
+      previous = d.bev_slots.back().t;
+    }
+  }
+  path = (dir / "slot_detections.csv").string();
+  if (fs::exists(path)) {
+    previous = -INFINITY;
+    for (const CsvRow& row : readCsv(path, 15)) {
+      BevSlotObservation s = parseSlotFields(path, row);
       checkTime(path, row.line, previous, s.t, false);
       previous = s.t;
-      s.slot_id = static_cast<int>(toInteger(path, row, 1, "slot_id"));
-      s.slot.type = typeFromString(path, row.line, row.fields[2]);
-      s.slot.occupancy = occupancyFromString(path, row.line, row.fields[3]);
-      static const char* names[8] = {"u0", "v0", "u1", "v1", "u2", "v2", "u3", "v3"};
-      for (int c = 0; c < 4; ++c)
-        s.slot.corners_px[c] = {toDouble(path, row, 4 + 2 * c, names[2 * c]),
-                                toDouble(path, row, 5 + 2 * c, names[2 * c + 1])};
-      const std::string& mask = row.fields[12];
-      if (mask.size() != 4 || mask.find_first_not_of("01") != std::string::npos)
+      s.slot.confidence = toDouble(path, row, 13, "confidence");
+      if (s.slot.confidence < 0.0 || s.slot.confidence > 1.0)
         throw DatasetFormatError(path, row.line,
-                                 "visible: expected 4 characters of 0/1, got '" + mask + "'");
-      for (int c = 0; c < 4; ++c) s.slot.corner_visible[c] = mask[c] == '1';
-      d.bev_slots.push_back(s);
+                                 "confidence: expected a value in [0, 1], got " + row.fields[13]);
+      d.bev_slot_detections.push_back(s);
+      d.bev_slot_detection_truth_ids.push_back(
+          static_cast<int>(toInteger(path, row, 14, "truth_id")));
     }
   }
   path = (dir / "bev_frames.csv").string();

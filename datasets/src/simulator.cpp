@@ -121,14 +121,14 @@ SimConfig SimConfig::fromYaml(const YAML::Node& node, const std::string& context
   SimConfig c;
   if (!node || node.IsNull()) return c;
   if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map");
-  static const std::set<std::string> sections = {"lot",    "driving", "imu",       "wheel",
-                                                 "camera", "bev",     "noise_free"};
+  static const std::set<std::string> sections = {
+      "lot", "driving", "imu", "wheel", "camera", "bev", "slot_detection", "noise_free"};
   for (const auto& item : node) {
     const std::string key = item.first.as<std::string>();
     if (!sections.count(key))
       throw std::invalid_argument(
           context + ": unknown key '" + key +
-          "' (accepted: lot, driving, imu, wheel, camera, bev, noise_free)");
+          "' (accepted: lot, driving, imu, wheel, camera, bev, slot_detection, noise_free)");
   }
   if (node["noise_free"]) c.noise_free = node["noise_free"].as<bool>();
   {
@@ -195,6 +195,26 @@ SimConfig SimConfig::fromYaml(const YAML::Node& node, const std::string& context
     r.read("size_px", &c.bev.size_px);
     r.read("extent_m", &c.bev.extent_m);
     r.finish();
+  }
+  {
+    SectionReader r(node["slot_detection"], context + ": slot_detection");
+    SlotDetectionSimConfig& s = c.slot_detection;
+    r.read("sigma0_px", &s.sigma0_px);
+    r.read("sigma_growth", &s.sigma_growth);
+    r.read("hidden_corner_sigma_factor", &s.hidden_corner_sigma_factor);
+    r.read("offset_sigma_px", &s.offset_sigma_px);
+    r.read("miss_center", &s.miss_center);
+    r.read("miss_edge", &s.miss_edge);
+    r.read("miss_hidden_corner", &s.miss_hidden_corner);
+    r.read("false_positive_rate", &s.false_positive_rate);
+    r.read("occupancy_flip", &s.occupancy_flip);
+    r.read("confidence_true_mean", &s.confidence_true_mean);
+    r.read("confidence_true_sigma", &s.confidence_true_sigma);
+    r.read("confidence_false_mean", &s.confidence_false_mean);
+    r.read("confidence_false_sigma", &s.confidence_false_sigma);
+    r.read("confidence_min", &s.confidence_min);
+    r.finish();
+    s.validate(context + ": slot_detection");
   }
   for (double rate : {c.imu.rate_hz, c.wheel.rate_hz, c.camera.rate_hz, c.bev.rate_hz})
     if (!(rate > 0.0)) throw std::invalid_argument(context + ": every rate_hz must be > 0");
@@ -564,6 +584,12 @@ Simulation simulate(const std::string& lot, const std::string& maneuver, std::ui
         d.bev_slots.push_back(obs);
       }
     }
+  }
+  {
+    SimulatedSlotDetections detections =
+        simulateSlotDetections(d.bev_slots, bev, config.slot_detection, seed, config.noise_free);
+    d.bev_slot_detections = std::move(detections.detections);
+    d.bev_slot_detection_truth_ids = std::move(detections.truth_ids);
   }
   for (const WorldSlot& slot : sim.world.slots)
     d.world_slots.push_back({slot.id, slot.type, slot.occupancy, slot.corners});

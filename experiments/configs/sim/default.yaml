@@ -63,3 +63,46 @@ bev:
   rate_hz: 10
   size_px: 576
   extent_m: 11.32
+# Simulated slot detections (Dataset::bev_slot_detections, slot_detections.csv; model in
+# datasets/include/vipsodom/datasets/sim_slot_detections.h). d = distance from the BEV centre
+# divided by half the image width (the paper's reweighting distance). Sources:
+#   [sim]  our classical detector (perception/slot_detector_classical.h, defaults) run on the
+#          simulator's own BEV images: 191 frames of lot1/round, lot2/left_90deg,
+#          lot1/right_parallel, lot2/straight_0deg, seed 1, every 10th frame; slots matched
+#          when both entrance corners are within 9.6 px (PS2.0 rule). Reproduce with
+#          test_datasets --gtest_filter='*Calibrate*' --gtest_also_run_disabled_tests
+#   [ps2]  the same detector on the 20 real PS2.0 sample images (../shared/data/ps2-sample):
+#          mean entrance-corner error 1.20 px at 1.67 cm/px = 0.81 px per axis in our 1.97 cm
+#          pixels (includes the labels' own error)
+#   [assumption]  not measured
+slot_detection:
+  # [sim] robust sigma per axis (1.4826 x median |error|): 0.49 px at d < 0.5, 0.35-0.44 px
+  # further out. The direct BEV renderer draws markings without geometric IPM stretching, so
+  # the simulation cannot show the growth with d:
+  sigma0_px: 0.5
+  # [assumption] sigma(d) = sigma0 (1 + k d^2); k = 1.5 gives 0.82 px at d = 0.65, where most
+  # PS2.0 marking points lie, matching [ps2] 0.81 px; 1.25 px at the image edge (d = 1).
+  sigma_growth: 1.5
+  # [assumption] corners flagged not visible are inferred from the slot shape.
+  hidden_corner_sigma_factor: 3.0
+  # [assumption] common offset of all four corners (the [sim] covariance of the two entrance
+  # corners' errors is dominated by a few gross errors: 0.06-5.4 px^2, inconclusive).
+  offset_sigma_px: 0.3
+  # [sim] recall of slots with both entrance corners visible: 0.77 (d < 0.3), 0.64 (0.3-0.7),
+  # 0.50 (0.7-0.9), 0.36 (d > 0.9) -> miss = 0.25 + 0.40 min(d, 1)^2.
+  miss_center: 0.25
+  miss_edge: 0.65
+  # [sim] 0 of 63 slots with an entrance corner hidden (parked car / ego car) were found.
+  miss_hidden_corner: 0.95
+  # [sim] 1.06 false slots per frame; 188 of 203 pair two real painted corners (as modelled:
+  # merged neighbours or the wrong depth side), 15 one.
+  false_positive_rate: 1.0
+  # [sim] 116 of 322 matched slots had the wrong occupancy (40 more "unknown").
+  occupancy_flip: 0.35
+  # [sim] confidence of matched slots 0.95 +- 0.07, of false ones 0.94 +- 0.09 (the
+  # classical score does not separate them); reported detections pass the 0.5 threshold.
+  confidence_true_mean: 0.95
+  confidence_true_sigma: 0.07
+  confidence_false_mean: 0.94
+  confidence_false_sigma: 0.09
+  confidence_min: 0.5

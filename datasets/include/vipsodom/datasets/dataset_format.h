@@ -14,6 +14,10 @@
 //                     (per BEV frame: slots in BEV pixels, entrance pair first; slot_id is the
 //                     world slot for ground truth, -1 for anonymous detections; visible is a
 //                     4-character mask such as 1101, one per corner)
+//   slot_detections.csv  t, slot_id, type, occupancy, u0, v0, u1, v1, u2, v2, u3, v3, visible,
+//                     confidence, truth_id   (optional; per BEV frame: the slot detector's
+//                     output, slot_id -1 = anonymous; truth_id is the world slot the detection
+//                     comes from, -1 for a false positive or when unknown, for evaluation only)
 //   slots_gt.csv      id, type, occupancy, x0, y0, x1, y1, x2, y2, x3, y3   (world frame)
 //   bev/NNNNNN.png    optional BEV images, numbered as bev_frames.csv rows
 #pragma once
@@ -95,8 +99,16 @@ struct Dataset {
   std::vector<double> camera_frame_times;
   std::vector<FeatureObservation> features;  // sorted by t, then camera, then feature_id
   std::vector<double> bev_frame_times;
-  std::vector<BevSlotObservation> bev_slots;  // sorted by t
-  std::vector<WorldSlotTruth> world_slots;    // may be empty
+  std::vector<BevSlotObservation> bev_slots;  // sorted by t; simulator: ground truth
+  // What a slot detector reports per BEV frame (simulator: sim_slot_detections.h; slot_id
+  // −1 = anonymous, confidence set), sorted by t. This, not bev_slots, is what an estimator
+  // should consume.
+  std::vector<BevSlotObservation> bev_slot_detections;
+  // Parallel to bev_slot_detections (same size, or empty when unknown): the world slot each
+  // detection comes from, −1 for a false positive. For evaluation only — an estimator must
+  // not read it.
+  std::vector<int> bev_slot_detection_truth_ids;
+  std::vector<WorldSlotTruth> world_slots;  // may be empty
   // In-process sources can render the BEV image of frame i on demand (empty function when
   // the dataset has no images). A read dataset loads bev/NNNNNN.png through it.
   std::function<cv::Mat(std::size_t bev_frame)> bev_image;

@@ -2,8 +2,8 @@
 // Numbers are written in shortest round-trip form, so write → read gives identical doubles.
 // The reader throws DatasetFormatError ("<file>:<line>: <problem>") on a malformed row, a
 // non-finite value, an unknown calib key, or timestamps that go backwards (imu, wheel,
-// ground truth and frame indices must strictly increase; features and slots must not
-// decrease).
+// ground truth and frame indices must strictly increase; features, slots and slot detections
+// must not decrease).
 #pragma once
 
 #include <string>

@@ -14,6 +14,7 @@
 
 #include "vipsodom/datasets/dataset_format.h"
 #include "vipsodom/datasets/lot_world.h"
+#include "vipsodom/datasets/sim_slot_detections.h"
 #include "vipsodom/datasets/trajectory_gen.h"
 
 namespace YAML {
@@ -76,7 +77,8 @@ struct SimConfig {
   WheelSimConfig wheel;
   CameraSimConfig camera;
   BevSimConfig bev;
-  bool noise_free = false;  // all sensor noise, biases, scale errors and outliers off
+  SlotDetectionSimConfig slot_detection;  // Dataset::bev_slot_detections (sim_slot_detections.h)
+  bool noise_free = false;                // all sensor noise, biases, scale errors and outliers off
 
   // Reads a sim config (every key optional; unknown keys are errors naming the key and the
   // accepted ones; `context` prefixes messages, e.g. the file name).
@@ -106,7 +108,9 @@ struct Simulation {
 
 // Simulates one maneuver of one lot. Dataset::calib.rig holds the front camera only (features
 // refer to camera 0); the BEV image of any frame is rendered on demand by
-// Dataset::bev_image. Throws std::invalid_argument for unknown lots/maneuvers.
+// Dataset::bev_image. Dataset::bev_slots holds the ground-truth slots of every BEV frame,
+// Dataset::bev_slot_detections the simulated detector output drawn from them. Throws
+// std::invalid_argument for unknown lots/maneuvers.
 Simulation simulate(const std::string& lot, const std::string& maneuver, std::uint64_t seed,
                     const SimConfig& config = {});
 

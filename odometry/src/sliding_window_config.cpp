@@ -157,7 +157,7 @@ SlidingWindowConfig SlidingWindowConfig::fromYaml(const YAML::Node& node,
   if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map at the top level");
   checkAllowedKeys(node, context,
                    {"method", "estimator", "frontend", "backend", "factors", "landmarks", "slots",
-                    "init", "failure"});
+                    "init", "failure", "wheel"});
   SlidingWindowConfig config;
   readString(node, "method", context, &config.method, {});
   config.frontend =
@@ -200,6 +200,20 @@ SlidingWindowConfig SlidingWindowConfig::fromYaml(const YAML::Node& node,
   config.slots = parseSlots(block(node, "slots", context), context + ".slots");
   config.init = InitConfig::fromYaml(node["init"], context + ".init");
   config.failure = parseFailure(block(node, "failure", context), context + ".failure");
+  {
+    const std::string sub = context + ".wheel";
+    const YAML::Node wheel = block(node, "wheel", context);
+    checkAllowedKeys(wheel, sub,
+                     {"dropout_handling", "standstill_max_speed", "standstill_max_accel",
+                      "standstill_max_gyro"});
+    readBool(wheel, "dropout_handling", sub, &config.wheel.enabled);
+    readDouble(wheel, "standstill_max_speed", sub, &config.wheel.standstill_max_speed);
+    readDouble(wheel, "standstill_max_accel", sub, &config.wheel.standstill_max_accel);
+    readDouble(wheel, "standstill_max_gyro", sub, &config.wheel.standstill_max_gyro);
+    requirePositive(config.wheel.standstill_max_speed, sub + ".standstill_max_speed");
+    requirePositive(config.wheel.standstill_max_accel, sub + ".standstill_max_accel");
+    requirePositive(config.wheel.standstill_max_gyro, sub + ".standstill_max_gyro");
+  }
   return config;
 }
 

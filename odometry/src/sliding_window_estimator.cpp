@@ -83,17 +83,44 @@ class SensorBuffer {
     return ok(imu_) && (!use_wss_ || ok(wheel_));
   }
 
-  factors::ImuWssPreintegration preintegrate(const factors::ImuWssPreintegrationOptions& options,
-                                             double t_a, double t_b, const SpeedBias& bias) const {
+  // `state_i`: pose and speed/bias at t_a, used to tell a standstill from a WSS dropout.
+  factors::ImuWssPreintegration preintegrate(factors::ImuWssPreintegrationOptions options,
+                                             double t_a, double t_b, const Pose3& pose_i,
+                                             const SpeedBias& bias,
+                                             const WheelDropoutConfig& dropout,
+                                             const Eigen::Vector3d& gravity_w) const {
     const auto imu = slice(imu_, t_a, t_b);
     if (options.use_wss) {
-      return factors::ImuWssPreintegration(options, t_a, t_b, imu, slice(wheel_, t_a, t_b),
-                                           bias.accel_bias, bias.gyro_bias);
+      auto wheel = slice(wheel_, t_a, t_b);
+      if (dropout.enabled)
+        options.use_wss = wheelUsable(imu, wheel, pose_i, bias, dropout, gravity_w);
+      if (options.use_wss)
+        return factors::ImuWssPreintegration(options, t_a, t_b, imu, wheel, bias.accel_bias,
+                                             bias.gyro_bias);
     }
     return factors::ImuWssPreintegration(options, t_a, t_b, imu, bias.accel_bias, bias.gyro_bias);
   }
 
  private:
+  static bool wheelUsable(const std::vector<factors::ImuMeasurement>& imu,
+                          const std::vector<factors::WheelSpeedMeasurement>& wheel,
+                          const Pose3& pose_i, const SpeedBias& bias,
+                          const WheelDropoutConfig& dropout, const Eigen::Vector3d& gravity_w) {
+    int zeros = 0;
+    for (const auto& sample : wheel) zeros += sample.speed == 0.0 ? 1 : 0;
+    if (zeros == 0) return true;
+    if (zeros != static_cast<int>(wheel.size())) return false;  // dropout edge
+    // All zero: a standstill only if the IMU agrees.
+    if (bias.velocity.norm() > dropout.standstill_max_speed) return false;
+    const Eigen::Vector3d f_rest_b = pose_i.R().transpose() * (-gravity_w);
+    for (const auto& sample : imu) {
+      if ((sample.accel - bias.accel_bias - f_rest_b).norm() > dropout.standstill_max_accel)
+        return false;
+      if ((sample.gyro - bias.gyro_bias).norm() > dropout.standstill_max_gyro) return false;
+    }
+    return true;
+  }
+
   template <class Sample>
   static std::vector<Sample> slice(const std::vector<Sample>& samples, double t_a, double t_b) {
     auto first = std::upper_bound(samples.begin(), samples.end(), t_a + 1e-9,
@@ -300,6 +327,12 @@ class WindowRun {
 
   // --- Frame processing ---------------------------------------------------------------------
 
+  factors::ImuWssPreintegration preintegrate(double t_a, double t_b, const Pose3& pose_a,
+                                             const SpeedBias& speed_bias_a) const {
+    return sensors_.preintegrate(preintegration_options_, t_a, t_b, pose_a, speed_bias_a,
+                                 config_.wheel, gravity_w_);
+  }
+
   void processFrame(std::size_t frame_index, double t) {
     std::array<double, kNumStages> stage_s{};
     auto stage_start = Clock::now();
@@ -322,8 +355,7 @@ class WindowRun {
       const WindowFrame& previous = window_.back();
       const Pose3 pose_i = values_.at<Pose3>(X(previous.id));
       const SpeedBias speed_bias_i = values_.at<SpeedBias>(V(previous.id));
-      auto preintegration =
-          sensors_.preintegrate(preintegration_options_, previous.t, t, speed_bias_i);
+      auto preintegration = preintegrate(previous.t, t, pose_i, speed_bias_i);
       factors::NavState state_i{pose_i.R(), pose_i.translation, speed_bias_i.velocity};
       const factors::NavState state_j = preintegration.predict(state_i, speed_bias_i.accel_bias,
                                                                speed_bias_i.gyro_bias, gravity_w_);
@@ -660,8 +692,7 @@ class WindowRun {
     if (has_output_) {
       const double t_last = last_output_t_;
       if (t > t_last && sensors_.covers(t_last, t)) {
-        auto preintegration =
-            sensors_.preintegrate(preintegration_options_, t_last, t, last_good_speed_bias_);
+        auto preintegration = preintegrate(t_last, t, last_good_pose_, last_good_speed_bias_);
         factors::NavState state{last_good_pose_.R(), last_good_pose_.translation,
                                 last_good_speed_bias_.velocity};
         state = preintegration.predict(state, last_good_speed_bias_.accel_bias,
@@ -744,7 +775,7 @@ class WindowRun {
     const SpeedBias bias = values_.at<SpeedBias>(V(before.id));
     newest.imu = std::make_shared<factors::ImuWssFactor>(
         X(before.id), V(before.id), X(newest.id), V(newest.id),
-        sensors_.preintegrate(preintegration_options_, before.t, newest.t, bias), gravity_w_);
+        preintegrate(before.t, newest.t, values_.at<Pose3>(X(before.id)), bias), gravity_w_);
     newest.imu_factor = addFactor(newest.imu);
     removeOrphanSlots();
     window_.erase(window_.begin() + static_cast<std::ptrdiff_t>(index));

@@ -152,6 +152,16 @@ TEST(SlidingWindow, DISABLED_BenchmarkTable) {
           const Result result = runMethod(config, sim.dataset);
           const double wall =
               std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+          if (const char* dump = std::getenv("VIPSODOM_DUMP_DIR")) {
+            const std::string stem = std::string(dump) + "/" + lot + "_" + maneuver + "_s" + seed;
+            datasets::writeTumTrajectory(stem + "_gt.tum", sim.dataset.groundtruth);
+            datasets::writeTumTrajectory(stem + "_" + m + ".tum", result.output.trajectory);
+            for (const auto& event : result.output.events)
+              std::cout << "\n  [" << event.t << " " << event.kind << "] " << event.message;
+            for (const auto& [name, value] : result.output.stats)
+              std::cout << "\n  " << name << " = " << value;
+            std::cout << "\n";
+          }
           if (result.output.failed)
             std::cout << "\tfail";
           else

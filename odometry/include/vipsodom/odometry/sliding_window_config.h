@@ -13,6 +13,7 @@
 //   slots:     {enabled, source, min_confidence, tracking: {...}}
 //   init:      {...}              # odometry/standstill_init.h
 //   failure:   {...}              # failure detection and reset
+//   wheel:     {...}              # handling of the WSS's zero readings (dropout)
 #pragma once
 
 #include <string>
@@ -88,6 +89,19 @@ struct FailureConfig {
   int max_resets = 10;  // more → the run is declared lost (status fail)
 };
 
+// A wheel-speed sensor reports 0 below its minimum speed (calib.yaml wheel.min_speed), so a 0
+// reading means "slower than min_speed", not "standing still". An inter-frame interval whose
+// readings are all 0 keeps the WSS term (its zero-velocity information) only when the IMU
+// agrees that the car stands: the previous frame's speed estimate and every bias-corrected
+// IMU sample are below the thresholds. Intervals that mix 0 and non-zero readings, and
+// all-zero intervals while moving, use the IMU-only preintegration.
+struct WheelDropoutConfig {
+  bool enabled = true;
+  double standstill_max_speed = 0.1;  // m/s, previous frame's estimate
+  double standstill_max_accel = 0.2;  // m/s², |f − b_a − R_bwᵀ(−g)|
+  double standstill_max_gyro = 0.02;  // rad/s, |ω − b_g|
+};
+
 struct SlidingWindowConfig {
   std::string method = "sliding_window";
   frontend::FrontendConfig frontend;
@@ -100,6 +114,7 @@ struct SlidingWindowConfig {
   SlotPipelineConfig slots;
   InitConfig init;
   FailureConfig failure;
+  WheelDropoutConfig wheel;
   // IMU noise densities come from the dataset's calib.yaml (a sensor property) unless the
   // method config sets factors.imu_wss.noise.{gyro,accel}_* itself.
   bool imu_noise_from_dataset = true;

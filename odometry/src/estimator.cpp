@@ -5,6 +5,7 @@
 #include <stdexcept>
 
 #include "vipsodom/odometry/ekf_estimator.h"
+#include "vipsodom/odometry/sliding_window_estimator.h"
 
 namespace vipsodom::odometry {
 
@@ -22,8 +23,7 @@ std::unique_ptr<Estimator> makeEstimator(const YAML::Node& method_config,
     throw std::invalid_argument(context + ".estimator: expected a name (" + kAccepted + ")");
   }
   if (kind == "ekf") return EkfEstimator::fromMethodConfig(method_config, context);
-  if (kind == "sliding_window")
-    throw std::invalid_argument(context + ": estimator 'sliding_window' is not built yet");
+  if (kind == "sliding_window") return makeSlidingWindowEstimator(method_config, context);
   throw std::invalid_argument(context + ".estimator: unknown estimator '" + kind + "' (" +
                               kAccepted + ")");
 }

@@ -283,12 +283,13 @@ class WindowRun {
   }
 
   const std::vector<datasets::BevSlotObservation>& slotSource() const {
-    return dataset_.bev_slots;  // TEMP until bev_slot_detections lands
+    if (config_.slots.source == "detections") return dataset_.bev_slot_detections;
+    return dataset_.bev_slots;
   }
 
   void groupSlots() {
     if (!associator_) return;
-    if (config_.slots.source == "detections" && false && !dataset_.bev_slots.empty())
+    if (config_.slots.source == "detections" && dataset_.bev_slot_detections.empty() && !dataset_.bev_slots.empty())
       throw std::invalid_argument(
           "dataset '" + dataset_.name +
           "' has no slot detections (slot_detections.csv) for slots.source: detections; use "

@@ -48,7 +48,7 @@ struct Result {
 
 Result runMethod(const YAML::Node& config, const datasets::Dataset& dataset) {
   Result result;
-  result.output = makeSlidingWindowEstimator(config, "test")->run(dataset);
+  result.output = makeEstimator(config, "test")->run(dataset);
   if (!result.output.failed) {
     const auto evaluation =
         experiments::evaluateTrajectory(dataset.groundtruth, result.output.trajectory);
@@ -76,7 +76,7 @@ TEST(SlidingWindowConfig, UnknownAndBadKeysNameTheKey) {
   EXPECT_THROW(SlidingWindowConfig::fromYaml(config, "vips.yaml"), std::invalid_argument);
   config = method("vips");
   config["estimator"] = "particle_filter";
-  // TEMP EXPECT_THROW(makeEstimator(config, "vips.yaml"), std::invalid_argument);
+  EXPECT_THROW(makeEstimator(config, "vips.yaml"), std::invalid_argument);
 }
 
 TEST(SlidingWindowConfig, EveryMethodConfigParses) {

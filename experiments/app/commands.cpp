@@ -9,11 +9,14 @@ CliCommand makeSimulateCommand();
 CliCommand makeEvalCommand();
 CliCommand makeTableCommand();
 CliCommand makeDetectCommand();
+CliCommand makeRunCommand();
+CliCommand makeSweepCommand();
+CliCommand makePlotCommand();
 
 const std::vector<CliCommand>& allCommands() {
   static const std::vector<CliCommand> commands = {
-      makeSelfcheckCommand(), makeSimulateCommand(), makeEvalCommand(),
-      makeTableCommand(),     makeDetectCommand(),
+      makeSelfcheckCommand(), makeSimulateCommand(), makeEvalCommand(),  makeTableCommand(),
+      makeDetectCommand(),    makeRunCommand(),      makeSweepCommand(), makePlotCommand(),
   };
   return commands;
 }

@@ -246,7 +246,17 @@ std::string toJson(const RunMetrics& m) {
       << "  \"trajectory_length_m\": " << jsonNumber(m.trajectory_length_m) << ",\n"
       << "  \"duration_s\": " << jsonNumber(m.duration_s) << ",\n"
       << "  \"wall_time_s\": " << jsonNumber(m.wall_time_s) << ",\n"
-      << "  \"timings\": [";
+      << "  \"estimator\": " << jsonString(m.estimator) << ",\n"
+      << "  \"data_source\": " << jsonString(m.data_source) << ",\n"
+      << "  \"estimated_poses\": " << m.estimated_poses << ",\n"
+      << "  \"resets\": " << m.resets << ",\n"
+      << "  \"evaluated\": " << (m.evaluated ? "true" : "false") << ",\n"
+      << "  \"stats\": {";
+  std::size_t stat_index = 0;
+  for (const auto& [name, value] : m.stats) {
+    out << (stat_index++ ? ",\n" : "\n") << "    " << jsonString(name) << ": " << jsonNumber(value);
+  }
+  out << (m.stats.empty() ? "},\n" : "\n  },\n") << "  \"timings\": [";
   for (std::size_t i = 0; i < m.timings.size(); ++i) {
     const StageTiming& t = m.timings[i];
     out << (i ? ",\n" : "\n") << "    {\"stage\": " << jsonString(t.stage)
@@ -293,8 +303,32 @@ RunMetrics parseRunMetricsJson(const std::string& text, const std::string& sourc
   m.trajectory_length_m = fields.number("trajectory_length_m");
   m.duration_s = fields.number("duration_s");
   m.wall_time_s = fields.number("wall_time_s");
-  if (m.status == RunStatus::kOk && !(std::isfinite(m.ate_rmse) && m.ate_rmse >= 0.0)) {
+  const std::string evaluated = fields.textOr("evaluated", "true");
+  if (evaluated != "true" && evaluated != "false") {
+    fields.fail("key 'evaluated': expected true or false, got '" + evaluated + "'");
+  }
+  m.evaluated = evaluated == "true";
+  if (m.status == RunStatus::kOk && m.evaluated &&
+      !(std::isfinite(m.ate_rmse) && m.ate_rmse >= 0.0)) {
     fields.fail("status ok but 'ate_rmse' is not a finite non-negative number");
+  }
+  m.estimator = fields.textOr("estimator", "");
+  m.data_source = fields.textOr("data_source", "");
+  if (tree.get_child_optional("estimated_poses"))
+    m.estimated_poses = fields.integer("estimated_poses");
+  if (tree.get_child_optional("resets")) m.resets = static_cast<int>(fields.integer("resets"));
+  if (const auto stats = tree.get_child_optional("stats")) {
+    for (const auto& [name, node] : *stats) {
+      // Read the value directly: stat names may contain '.', PropertyTree's path separator.
+      const std::string value = node.data();
+      double parsed = std::numeric_limits<double>::quiet_NaN();
+      const auto result = std::from_chars(value.data(), value.data() + value.size(), parsed);
+      if (!node.empty() || (value != "null" && (result.ec != std::errc() ||
+                                                result.ptr != value.data() + value.size()))) {
+        fields.fail("stats: '" + name + "' is not a number");
+      }
+      m.stats[name] = value == "null" ? std::numeric_limits<double>::quiet_NaN() : parsed;
+    }
   }
   if (const auto timings = tree.get_child_optional("timings")) {
     for (const auto& [unused, node] : *timings) {
@@ -341,17 +375,28 @@ std::string tumText(const datasets::Trajectory& trajectory) {
 fs::path writeRunResults(const fs::path& root, const RunId& id,
                          const datasets::Trajectory& trajectory,
                          const std::string& resolved_config_yaml, const RunMetrics& metrics) {
-  const fs::path directory = runDirectory(root, id);
-  fs::create_directories(directory);
   RunMetrics stored = metrics;
   stored.id = id;
+  return writeRunFiles(runDirectory(root, id), trajectory, resolved_config_yaml, stored);
+}
+
+fs::path writeRunFiles(const fs::path& directory, const datasets::Trajectory& trajectory,
+                       const std::string& resolved_config_yaml, const RunMetrics& metrics,
+                       const std::vector<std::pair<std::string, std::string>>& extra_files) {
+  fs::create_directories(directory);
+  const RunMetrics& stored = metrics;
   // Re-running into an existing directory: drop the old completion marker first, so a crash
   // between the files below cannot pair the old metrics with a new trajectory.
   std::error_code ignored;
   fs::remove(directory / kMetricsFile, ignored);
-  if (!trajectory.empty()) writeFileAtomically(directory / kTrajectoryFile, tumText(trajectory));
+  if (!trajectory.empty()) {
+    writeFileAtomically(directory / kTrajectoryFile, tumText(trajectory));
+  } else {
+    fs::remove(directory / kTrajectoryFile, ignored);  // no stale estimate beside a failure
+  }
   writeFileAtomically(directory / kConfigFile, resolved_config_yaml);
   writeFileAtomically(directory / kTimingsFile, timingsCsv(stored.timings));
+  for (const auto& [name, content] : extra_files) writeFileAtomically(directory / name, content);
   writeFileAtomically(directory / kMetricsFile, toJson(stored));  // last: marks completion
   return directory;
 }

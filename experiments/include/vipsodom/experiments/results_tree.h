@@ -5,6 +5,8 @@
 //       trajectory.tum   estimated trajectory T_w_b (TUM: t px py pz qx qy qz qw)
 //       config.yaml      the fully resolved configuration of the run
 //       timings.csv      per-stage wall-clock timings (stage,calls,total_s,max_s)
+//       frame_timings.csv per-frame timings of the estimator's stages (t,<stage>...) [vipsodom run]
+//       log.txt          the run's events (init, failures, resets, warnings)    [vipsodom run]
 //       metrics.json     ATE statistics, alignment, status, lengths, timings — written LAST
 //
 // Every file is written with writeFileAtomically (temp + fsync + rename), and metrics.json is
@@ -27,6 +29,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vipsodom/datasets/trajectory_io.h"
@@ -70,6 +73,8 @@ inline constexpr const char* kTrajectoryFile = "trajectory.tum";
 inline constexpr const char* kConfigFile = "config.yaml";
 inline constexpr const char* kMetricsFile = "metrics.json";
 inline constexpr const char* kTimingsFile = "timings.csv";
+inline constexpr const char* kFrameTimingsFile = "frame_timings.csv";
+inline constexpr const char* kLogFile = "log.txt";
 
 // --- Metrics --------------------------------------------------------------------------------
 
@@ -100,6 +105,14 @@ struct RunMetrics {
   double duration_s = 0.0;           // data time covered by the estimate
   double wall_time_s = 0.0;          // processing time of the whole run
   std::vector<StageTiming> timings;
+  // Written by `vipsodom run`; optional when parsing (older files read with the defaults).
+  std::string estimator;    // "ekf", "sliding_window"
+  std::string data_source;  // "sim:lot1/straight_0deg seed=1" or "dataset:/abs/dir"
+  long estimated_poses = 0;
+  int resets = 0;
+  // false: an ok run on data without ground truth (ATE fields NaN, alignment "none").
+  bool evaluated = true;
+  std::map<std::string, double> stats;  // the estimator's counters (RunOutput::stats)
 };
 
 // Fills the ATE fields, alignment, associated poses and length from an evaluation.
@@ -129,6 +142,13 @@ std::filesystem::path writeRunResults(const std::filesystem::path& root, const R
                                       const datasets::Trajectory& trajectory,
                                       const std::string& resolved_config_yaml,
                                       const RunMetrics& metrics);
+
+// The same into an explicit run directory (created if needed), with `extra_files` (name,
+// content) written after config.yaml and before metrics.json. Returns the directory.
+std::filesystem::path writeRunFiles(
+    const std::filesystem::path& directory, const datasets::Trajectory& trajectory,
+    const std::string& resolved_config_yaml, const RunMetrics& metrics,
+    const std::vector<std::pair<std::string, std::string>>& extra_files = {});
 
 // True when the run's metrics.json exists and parses (a sweep skips such runs).
 bool isRunComplete(const std::filesystem::path& run_directory);

@@ -1,0 +1,106 @@
+// `vipsodom sweep SWEEP`: expands a sweep config into runs and executes the missing ones as
+// parallel `vipsodom run` child processes (resumable), or writes them as a job list for GNU
+// parallel / Slurm. Exit codes: 0 = every run of the grid is complete (ok or fail); 1 = some
+// runs could not complete (errors; re-run the sweep to retry them); 2 = bad sweep config or
+// options.
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "cli_command.h"
+#include "vipsodom/experiments/atomic_file.h"
+#include "vipsodom/experiments/sweep.h"
+
+namespace po = boost::program_options;
+
+namespace vipsodom::cli {
+namespace {
+
+namespace ex = vipsodom::experiments;
+
+int runSweepCommand(const std::vector<std::string>& args) {
+  po::options_description options("sweep options");
+  std::string sweep, results = "results", emit_jobs;
+  int jobs = 0;
+  double timeout_s = -1.0;
+  options.add_options()("sweep", po::value<std::string>(&sweep)->required(),
+                        "sweep config file, or a name in experiments/configs/sweeps/")(
+      "jobs,j", po::value<int>(&jobs)->default_value(0),
+      "parallel runs (default: number of cores)")(
+      "results", po::value<std::string>(&results)->default_value("results"),
+      "results root; runs go to RESULTS/<sweep name>/...")(
+      "emit-jobs", po::value<std::string>(&emit_jobs),
+      "write one shell command per missing run to FILE instead of running")(
+      "dry-run", po::bool_switch(), "list the runs (run/skip) without running anything")(
+      "timeout", po::value<double>(&timeout_s),
+      "per-run wall-clock limit in seconds (default: the sweep's timeout_s, else none)")(
+      "progress", po::value<std::string>()->default_value("auto"),
+      "auto | bar | lines (auto: a bar on a terminal, lines otherwise)");
+  po::positional_options_description positional;
+  positional.add("sweep", 1);
+  po::variables_map vm;
+  if (!parseArguments("sweep",
+                      "SWEEP.yaml|NAME [--jobs N] [--results DIR] [--emit-jobs FILE] "
+                      "[--dry-run] [--timeout S]",
+                      options, positional, args, vm)) {
+    return 0;
+  }
+  const ex::SweepConfig config = ex::loadSweepConfig(ex::resolveSweepPath(sweep));
+  const std::vector<ex::SweepJob> grid = ex::expandSweep(config, results);
+  const std::string executable = ex::currentExecutable();
+
+  if (vm["dry-run"].as<bool>()) {
+    int missing = 0;
+    for (const ex::SweepJob& job : grid) {
+      const bool complete = ex::isRunComplete(job.directory);
+      missing += !complete;
+      std::cout << (complete ? "skip " : "run  ") << ex::jobLabel(job) << "\n";
+    }
+    std::cout << "sweep " << config.name << ": " << grid.size() << " runs, " << missing
+              << " to run, " << grid.size() - missing << " complete\n";
+    return 0;
+  }
+  if (!emit_jobs.empty()) {
+    std::string text;
+    int missing = 0;
+    for (const ex::SweepJob& job : grid) {
+      if (ex::isRunComplete(job.directory)) continue;
+      text += ex::shellCommand(executable, job) + "\n";
+      ++missing;
+    }
+    ex::writeFileAtomically(emit_jobs, text);
+    std::cout << "sweep " << config.name << ": wrote " << missing << " commands to " << emit_jobs
+              << " (" << grid.size() - missing << " runs already complete)\n";
+    return 0;
+  }
+
+  ex::SweepOptions sweep_options;
+  sweep_options.jobs =
+      jobs > 0 ? jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  sweep_options.executable = executable;
+  sweep_options.timeout_s = timeout_s >= 0 ? timeout_s : config.timeout_s;
+  const std::string progress = vm["progress"].as<std::string>();
+  if (progress == "auto") {
+    sweep_options.tty = ::isatty(STDOUT_FILENO) != 0;
+  } else if (progress == "bar" || progress == "lines") {
+    sweep_options.tty = progress == "bar";
+  } else {
+    throw std::invalid_argument("--progress '" + progress + "': expected auto, bar or lines");
+  }
+  std::cout << "sweep " << config.name << " (" << config.file.string() << ") -> "
+            << (std::filesystem::absolute(results) / config.name).lexically_normal().string()
+            << "\n";
+  const ex::SweepSummary summary = ex::runSweep(grid, sweep_options, std::cout);
+  return summary.errors > 0 ? 1 : 0;
+}
+
+}  // namespace
+
+CliCommand makeSweepCommand() {
+  return {"sweep", "run a sweep grid (methods x trajectories x seeds x parameters), resumable",
+          runSweepCommand};
+}
+
+}  // namespace vipsodom::cli

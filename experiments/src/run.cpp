@@ -1,0 +1,298 @@
+#include "vipsodom/experiments/run.h"
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+#include <stdexcept>
+
+#include "vipsodom/datasets/dataset_io.h"
+#include "vipsodom/datasets/simulator.h"
+#include "vipsodom/datasets/trajectory_gen.h"
+
+namespace vipsodom::experiments {
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double secondsSince(Clock::time_point start) {
+  return std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+std::string formatNumber(double value) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.9g", value);
+  return buffer;
+}
+
+// One line per event; messages keep their text but never break the line structure.
+std::string oneLine(std::string text) {
+  std::replace(text.begin(), text.end(), '\n', ' ');
+  std::replace(text.begin(), text.end(), '\r', ' ');
+  return text;
+}
+
+std::string configHeader(const RunRequest& request) {
+  std::string header = "vipsodom run: method " + request.method.name + " from " +
+                       request.method.file.string() + "\n";
+  if (request.method.overrides.empty()) {
+    header += "overrides: none\n";
+  } else {
+    for (const ConfigOverride& o : request.method.overrides) {
+      header += "override: " + o.key + "=" + o.value + "\n";
+    }
+  }
+  header += "data: " + request.source.describe() + "\n";
+  header += "alignment: " + toString(request.evaluation.alignment) + "\n";
+  return header;
+}
+
+std::string logText(const RunRequest& request, const RunResult& result) {
+  std::string text = "# vipsodom run log\n";
+  std::stringstream header(configHeader(request));
+  std::string line;
+  while (std::getline(header, line)) text += "# " + line + "\n";
+  text += "# estimator: " + result.output.estimator + "\n";
+  text += "# format: t kind: message (t = data time in seconds)\n";
+  for (const odometry::RunEvent& event : result.output.events) {
+    text +=
+        formatNumber(event.t) + " " + oneLine(event.kind) + ": " + oneLine(event.message) + "\n";
+  }
+  text += "# status: " + toString(result.metrics.status);
+  if (result.metrics.status == RunStatus::kFail) {
+    text += " (" + oneLine(result.metrics.failure_reason) + ")";
+  }
+  text += ", resets " + std::to_string(result.output.resets) + "\n";
+  return text;
+}
+
+void fail(RunMetrics& metrics, const std::string& reason) {
+  metrics.status = RunStatus::kFail;
+  if (metrics.failure_reason.empty()) metrics.failure_reason = reason;
+}
+
+}  // namespace
+
+std::string DataSource::describe() const {
+  if (kind == Kind::kDirectory) return "dataset:" + directory;
+  std::string text = "sim:" + lot + "/" + maneuver + " seed=" + std::to_string(seed);
+  if (!sim_config.empty()) text += " config=" + sim_config;
+  return text;
+}
+
+DataSource simulationSource(const std::string& lot_and_maneuver, std::uint64_t seed,
+                            const std::string& sim_config) {
+  const auto slash = lot_and_maneuver.find('/');
+  if (slash == std::string::npos || slash == 0 || slash + 1 == lot_and_maneuver.size()) {
+    throw std::invalid_argument("--sim '" + lot_and_maneuver +
+                                "': expected LOT/TRAJECTORY, e.g. lot1/left_90deg");
+  }
+  DataSource source;
+  source.kind = DataSource::Kind::kSimulation;
+  const datasets::ManeuverSpec& spec =
+      datasets::findManeuver(lot_and_maneuver.substr(0, slash), lot_and_maneuver.substr(slash + 1));
+  source.lot = spec.lot;
+  source.maneuver = spec.name;
+  source.seed = seed;
+  if (!sim_config.empty()) source.sim_config = fs::absolute(sim_config).lexically_normal().string();
+  return source;
+}
+
+DataSource directorySource(const std::string& directory) {
+  DataSource source;
+  source.kind = DataSource::Kind::kDirectory;
+  source.directory = fs::absolute(directory).lexically_normal().string();
+  return source;
+}
+
+DataSource parseDataSource(const std::string& text) {
+  if (text.rfind("dataset:", 0) == 0) return directorySource(text.substr(8));
+  const auto seed_at = text.find(" seed=");
+  if (text.rfind("sim:", 0) != 0 || seed_at == std::string::npos) {
+    throw std::invalid_argument("data source '" + text +
+                                "': expected 'sim:LOT/TRAJ seed=K [config=FILE]' or "
+                                "'dataset:DIR'");
+  }
+  const auto config_at = text.find(" config=", seed_at);
+  const std::string seed_text = text.substr(
+      seed_at + 6, config_at == std::string::npos ? std::string::npos : config_at - seed_at - 6);
+  std::uint64_t seed = 0;
+  const auto result = std::from_chars(seed_text.data(), seed_text.data() + seed_text.size(), seed);
+  if (result.ec != std::errc() || result.ptr != seed_text.data() + seed_text.size()) {
+    throw std::invalid_argument("data source '" + text + "': bad seed '" + seed_text + "'");
+  }
+  return simulationSource(text.substr(4, seed_at - 4), seed,
+                          config_at == std::string::npos ? "" : text.substr(config_at + 8));
+}
+
+datasets::Dataset loadDataSource(const DataSource& source) {
+  if (source.kind == DataSource::Kind::kDirectory) {
+    if (!fs::is_directory(source.directory)) {
+      throw std::invalid_argument("--dataset " + source.directory + ": not a directory");
+    }
+    return datasets::readDataset(source.directory);
+  }
+  const datasets::SimConfig config = source.sim_config.empty()
+                                         ? datasets::SimConfig{}
+                                         : datasets::SimConfig::loadYaml(source.sim_config);
+  return datasets::simulate(source.lot, source.maneuver, source.seed, config).dataset;
+}
+
+std::optional<RunId> runIdFromDirectory(const fs::path& directory) {
+  std::vector<std::string> parts;
+  for (const auto& part : fs::absolute(directory).lexically_normal()) {
+    if (!part.empty()) parts.push_back(part.string());
+  }
+  while (!parts.empty() && parts.back().empty()) parts.pop_back();  // trailing '/'
+  if (parts.size() < 6) return std::nullopt;
+  const auto seed = parseSeedFolder(parts.back());
+  if (!seed) return std::nullopt;
+  const std::size_t n = parts.size();
+  return RunId{parts[n - 5], parts[n - 4], parts[n - 3], parts[n - 2], *seed};
+}
+
+std::vector<StageTiming> aggregateStageTimings(const odometry::RunOutput& output) {
+  std::vector<StageTiming> timings;
+  for (const std::string& name : output.stage_names) timings.push_back({name, 0, 0.0, 0.0});
+  for (const odometry::FrameTiming& frame : output.frame_timings) {
+    const std::size_t n = std::min(frame.stage_s.size(), timings.size());
+    for (std::size_t i = 0; i < n; ++i) {
+      const double seconds = frame.stage_s[i];
+      if (!(seconds > 0.0)) continue;
+      timings[i].calls += 1;
+      timings[i].total_s += seconds;
+      timings[i].max_s = std::max(timings[i].max_s, seconds);
+    }
+  }
+  return timings;
+}
+
+std::string frameTimingsCsv(const odometry::RunOutput& output) {
+  std::string text = "t";
+  for (const std::string& name : output.stage_names) text += "," + name;
+  text += "\n";
+  for (const odometry::FrameTiming& frame : output.frame_timings) {
+    text += formatNumber(frame.t);
+    for (std::size_t i = 0; i < output.stage_names.size(); ++i) {
+      text += "," + (i < frame.stage_s.size() ? formatNumber(frame.stage_s[i]) : std::string("0"));
+    }
+    text += "\n";
+  }
+  return text;
+}
+
+RunResult executeRun(const RunRequest& request, const datasets::Dataset& dataset,
+                     double load_seconds, const EstimatorFactory& factory) {
+  RunResult result;
+  RunMetrics& metrics = result.metrics;
+  metrics.id = request.id;
+  metrics.alignment = toString(request.evaluation.alignment);
+  metrics.data_source = request.source.describe();
+  result.load_seconds = load_seconds;
+  result.config_yaml = resolvedConfigYaml(request.method.config, configHeader(request));
+
+  const Clock::time_point estimator_start = Clock::now();
+  // Config errors propagate: they are the user's to fix, not a result of the method.
+  std::unique_ptr<odometry::Estimator> estimator =
+      factory(request.method.config, request.method.context());
+  try {
+    result.output = estimator->run(dataset);
+  } catch (const std::exception& error) {
+    fail(metrics, std::string("estimator threw: ") + error.what());
+  }
+  result.estimator_seconds = secondsSince(estimator_start);
+  const odometry::RunOutput& output = result.output;
+  metrics.estimator = output.estimator.empty() ? estimator->name() : output.estimator;
+  metrics.estimated_poses = static_cast<long>(output.trajectory.size());
+  metrics.resets = output.resets;
+  metrics.stats = output.stats;
+  metrics.wall_time_s = result.estimator_seconds;
+  if (output.failed) {
+    fail(metrics,
+         output.failure_reason.empty() ? "estimator reported failure" : output.failure_reason);
+  }
+  if (metrics.status == RunStatus::kOk && output.trajectory.empty()) {
+    fail(metrics, "the estimator produced no pose");
+  }
+
+  const Clock::time_point evaluation_start = Clock::now();
+  if (metrics.status == RunStatus::kOk) {
+    if (dataset.groundtruth.empty()) {
+      metrics.evaluated = false;  // nothing to compare with: ok, without ATE
+      metrics.alignment = "none";
+      metrics.duration_s = output.trajectory.back().t - output.trajectory.front().t;
+    } else {
+      try {
+        setEvaluation(metrics, evaluateTrajectory(dataset.groundtruth, output.trajectory,
+                                                  request.evaluation));
+        if (!std::isfinite(metrics.ate_rmse)) fail(metrics, "evaluation: ATE is not finite");
+      } catch (const std::exception& error) {
+        fail(metrics, std::string("evaluation: ") + error.what());
+      }
+    }
+  }
+  result.evaluation_seconds = secondsSince(evaluation_start);
+  if (metrics.status == RunStatus::kFail) {
+    // A failed run carries no ATE, so a table can never average a half-broken estimate.
+    const RunMetrics failed = failedRun(metrics.id, metrics.failure_reason);
+    metrics.ate_rmse = failed.ate_rmse;
+    metrics.ate_mean = failed.ate_mean;
+    metrics.ate_median = failed.ate_median;
+    metrics.ate_std = failed.ate_std;
+    metrics.ate_min = failed.ate_min;
+    metrics.ate_max = failed.ate_max;
+  }
+
+  metrics.timings = aggregateStageTimings(output);
+  metrics.timings.push_back({"load_data", 1, load_seconds, load_seconds});
+  metrics.timings.push_back({"evaluate", 1, result.evaluation_seconds, result.evaluation_seconds});
+  result.frame_timings_csv = frameTimingsCsv(output);
+  result.log_text = logText(request, result);
+  return result;
+}
+
+void writeRunDirectory(const fs::path& directory, const RunResult& result) {
+  writeRunFiles(directory, result.output.trajectory, result.config_yaml, result.metrics,
+                {{kFrameTimingsFile, result.frame_timings_csv}, {kLogFile, result.log_text}});
+}
+
+std::string profileReport(const RunResult& result) {
+  const auto& timings = result.metrics.timings;
+  double estimator_total = 0.0;
+  for (std::size_t i = 0; i < result.output.stage_names.size() && i < timings.size(); ++i) {
+    estimator_total += timings[i].total_s;
+  }
+  std::string text;
+  char line[256];
+  std::snprintf(line, sizeof(line), "%-20s %8s %10s %10s %10s %7s\n", "stage", "calls", "total s",
+                "mean ms", "max ms", "share");
+  text += line;
+  for (std::size_t i = 0; i < timings.size(); ++i) {
+    const StageTiming& t = timings[i];
+    const bool estimator_stage = i < result.output.stage_names.size();
+    const double share =
+        estimator_stage && estimator_total > 0 ? 100.0 * t.total_s / estimator_total : std::nan("");
+    std::snprintf(line, sizeof(line), "%-20s %8ld %10.3f %10.3f %10.3f %6.1f%%\n", t.stage.c_str(),
+                  t.calls, t.total_s, t.calls ? 1e3 * t.total_s / t.calls : 0.0, 1e3 * t.max_s,
+                  share);
+    text +=
+        std::isnan(share) ? std::string(line).substr(0, std::string(line).size() - 8) + "\n" : line;
+  }
+  const auto& trajectory = result.output.trajectory;
+  const double data_seconds =
+      trajectory.size() >= 2 ? trajectory.back().t - trajectory.front().t : 0.0;
+  std::snprintf(line, sizeof(line),
+                "estimator wall time %.3f s (stages %.3f s) for %.1f s of data (%zu frames): "
+                "%.1fx real time\n",
+                result.estimator_seconds, estimator_total, data_seconds,
+                result.output.frame_timings.size(),
+                result.estimator_seconds > 0 ? data_seconds / result.estimator_seconds : 0.0);
+  text += line;
+  return text;
+}
+
+}  // namespace vipsodom::experiments

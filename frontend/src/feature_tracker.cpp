@@ -145,13 +145,14 @@ class ImageTracker final : public FeatureTracker {
       if (!status[i] || !inBorder(cur_pts[i])) continue;  // lost, not an outlier
       forward_ok.push_back(i);
       fwd_pts.push_back(cur_pts[i]);
-      back_pts.push_back(prev_pts[i]);
     }
     if (forward_ok.empty()) return continuing;
+    // The backward pass starts at the forward result, not at the original point (VINS seeds
+    // it with the original point): a wrong forward match then has to find its way back over
+    // the whole displacement, instead of merely not moving away from the right answer.
     std::vector<unsigned char> back_status;
     cv::calcOpticalFlowPyrLK(pyramid, previous_pyramid_, fwd_pts, back_pts, back_status, error,
-                             window_, config_.klt_pyramid_levels, criteria,
-                             cv::OPTFLOW_USE_INITIAL_FLOW);
+                             window_, config_.klt_pyramid_levels, criteria);
     const double max_sq = config_.forward_backward_max_px * config_.forward_backward_max_px;
     for (std::size_t k = 0; k < forward_ok.size(); ++k) {
       const std::size_t i = forward_ok[k];
@@ -174,7 +175,8 @@ class ImageTracker final : public FeatureTracker {
     for (const cv::Point2f& p : corners) {
       if (next_id_ >= perception::kSlotCornerFeatureIdBit)
         throw std::overflow_error("frontend (images): feature ids exhausted (2^62)");
-      if (selection_.addNew({next_id_, Eigen::Vector2d(p.x, p.y)})) ++next_id_;
+      if (selection_.addNew({next_id_, Eigen::Vector2d(p.x, p.y)}, /*check_mask=*/false))
+        ++next_id_;
     }
   }
 

@@ -89,8 +89,10 @@ std::vector<bool> TrackSelection::ransacOutliers(const std::vector<TrackedFeatur
   }
   if (static_cast<int>(index.size()) < kMinRansacPoints) return outlier;
   std::vector<unsigned char> inlier_mask;
+  // USAC (LO-RANSAC) rather than plain FM_RANSAC: the latter scores the raw minimal-sample
+  // models only and, at a 1 px threshold, rejects ~10 % of exact tracks with 0.2 px noise.
   const cv::Mat F =
-      cv::findFundamentalMat(prev_px, cur_px, cv::FM_RANSAC, config_.ransac_threshold_px,
+      cv::findFundamentalMat(prev_px, cur_px, cv::USAC_DEFAULT, config_.ransac_threshold_px,
                              config_.ransac_confidence, inlier_mask);
   // No model (degenerate sample set): nothing can be called an outlier.
   if (F.empty() || inlier_mask.size() != index.size()) return outlier;
@@ -139,11 +141,11 @@ void TrackSelection::addContinuing(const std::vector<Candidate>& tracked) {
   }
 }
 
-bool TrackSelection::addNew(const Candidate& c) {
+bool TrackSelection::addNew(const Candidate& c, bool check_mask) {
   if (freeSlots() == 0 || dead_.count(c.id) || current_ids_.count(c.id) ||
       previous_index_.count(c.id))
     return false;
-  if (!camera_->isInImage(c.uv) || !maskFree(c.uv)) return false;
+  if (!camera_->isInImage(c.uv) || (check_mask && !maskFree(c.uv))) return false;
   TrackedFeature f;
   f.id = c.id;
   f.uv = c.uv;

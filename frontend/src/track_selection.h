@@ -43,8 +43,10 @@ class TrackSelection {
   // Step 1: the continuing tracks of this frame (ids must be in previousFeatures()). Runs the
   // bearings, the RANSAC and the mask selection. Call once per frame, before addNew.
   void addContinuing(const std::vector<Candidate>& tracked);
-  // Step 2: a new candidate; true when it was kept.
-  bool addNew(const Candidate& candidate);
+  // Step 2: a new candidate; true when it was kept. check_mask = false for candidates that
+  // already respect the mask and min_distance_px among themselves (goodFeaturesToTrack with
+  // this mask), where the rounded disc would wrongly reject pairs just over the distance.
+  bool addNew(const Candidate& candidate, bool check_mask = true);
   // Counts tracks removed by an outlier test outside this class (forward–backward check) and
   // marks them dead.
   void rejectOutlier(std::uint64_t id);

@@ -7,6 +7,7 @@
 #include <boost/math/distributions/chi_squared.hpp>
 #include <chrono>
 #include <cmath>
+#include <deque>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -32,8 +33,9 @@ EkfConfig EkfConfig::fromYaml(const YAML::Node& node, const std::string& context
   factors::checkAllowedKeys(
       node, context,
       {"imu_noise_scale", "wss_sigma", "nhc", "nhc_lateral_sigma", "nhc_vertical_sigma", "zupt",
-       "zupt_sigma", "zupt_max_gyro", "gate_probability", "accel_bias_prior_sigma",
-       "gyro_bias_prior_sigma", "max_accel_bias", "max_gyro_bias", "max_speed"});
+       "zupt_sigma", "zupt_max_gyro", "zupt_max_accel", "zupt_window_s", "dropout_bound", "zaru",
+       "gate_probability", "accel_bias_prior_sigma", "gyro_bias_prior_sigma", "max_accel_bias",
+       "max_gyro_bias", "max_speed"});
   using yaml_values::readBool;
   using yaml_values::readDouble;
   readDouble(node, "imu_noise_scale", context, &c.imu_noise_scale);
@@ -44,6 +46,10 @@ EkfConfig EkfConfig::fromYaml(const YAML::Node& node, const std::string& context
   readBool(node, "zupt", context, &c.zupt);
   readDouble(node, "zupt_sigma", context, &c.zupt_sigma);
   readDouble(node, "zupt_max_gyro", context, &c.zupt_max_gyro);
+  readDouble(node, "zupt_max_accel", context, &c.zupt_max_accel);
+  readDouble(node, "zupt_window_s", context, &c.zupt_window_s);
+  readBool(node, "dropout_bound", context, &c.dropout_bound);
+  readBool(node, "zaru", context, &c.zaru);
   readDouble(node, "gate_probability", context, &c.gate_probability);
   readDouble(node, "accel_bias_prior_sigma", context, &c.accel_bias_prior_sigma);
   readDouble(node, "gyro_bias_prior_sigma", context, &c.gyro_bias_prior_sigma);
@@ -66,6 +72,8 @@ void EkfConfig::validate(const std::string& context) const {
   positive(nhc_vertical_sigma, "nhc_vertical_sigma");
   positive(zupt_sigma, "zupt_sigma");
   positive(zupt_max_gyro, "zupt_max_gyro");
+  positive(zupt_max_accel, "zupt_max_accel");
+  positive(zupt_window_s, "zupt_window_s");
   positive(gate_probability, "gate_probability");
   positive(accel_bias_prior_sigma, "accel_bias_prior_sigma");
   positive(gyro_bias_prior_sigma, "gyro_bias_prior_sigma");
@@ -127,6 +135,7 @@ class ErrorStateFilter {
     var_gyro_ = std::pow(s * dataset.calib.imu.gyro_noise_density, 2);
     var_accel_bias_ = std::pow(s * dataset.calib.imu.accel_random_walk, 2);
     var_gyro_bias_ = std::pow(s * dataset.calib.imu.gyro_random_walk, 2);
+    var_gyro_sample_ = var_gyro_ * std::max(dataset.calib.imu_rate_hz, 1.0);
     for (int dof = 1; dof <= 3; ++dof)
       chi2_gate_[dof] =
           config.gate_probability >= 1.0
@@ -200,8 +209,8 @@ class ErrorStateFilter {
   // The IMU reading at the current time (linear interpolation between samples).
   ImuReading currentReading() const { return readingAt(t_); }
 
-  // Wheel sample at the current time. Returns which update was tried.
-  void wheelUpdate(double speed) {
+  // Wheel sample at the current time.
+  void wheelUpdate(double speed, double min_speed) {
     const ImuReading m = currentReading();
     const Vector3d omega = m.gyro - bg_;
     if (speed != 0.0) {
@@ -209,17 +218,35 @@ class ErrorStateFilter {
       if (config_.nhc) nhcUpdate(omega);
       return;
     }
-    if (config_.zupt && omega.norm() < config_.zupt_max_gyro) {
+    if (config_.zupt && stationary()) {
       // Stopped: v_w_b = 0 (the wheel contact point is then at rest too).
       Eigen::Matrix<double, 3, 15> H = Eigen::Matrix<double, 3, 15>::Zero();
       H.block<3, 3>(0, kV) = Matrix3d::Identity();
       const Vector3d r = -v_;
       if (update<3>(r, H, Matrix3d::Identity() * std::pow(config_.zupt_sigma, 2))) ++stats_zupt_;
+      if (config_.zaru) {
+        // Zero angular rate: the gyro reads its bias plus white noise (per-sample variance
+        // density² · rate). The only source of the yaw-rate bias besides turning at speed.
+        Eigen::Matrix<double, 3, 15> Hb = Eigen::Matrix<double, 3, 15>::Zero();
+        Hb.block<3, 3>(0, kBg) = Matrix3d::Identity();
+        const Vector3d rb = m.gyro - bg_;
+        if (update<3>(rb, Hb, Matrix3d::Identity() * var_gyro_sample_)) ++stats_zaru_;
+      }
       return;
     }
-    // A zero reading while turning or rolling below the sensor's min_speed: no speed
-    // information, but the contact point still does not slip.
+    // A zero reading while moving (below the sensor's min_speed, e.g. creeping into a
+    // slot): the speed is only bounded, |s| < min_speed, and the contact point still does
+    // not slip.
     ++stats_dropouts_;
+    if (config_.dropout_bound && min_speed > 0.0) {
+      Vector3d u;
+      Eigen::Matrix<double, 3, 15> H3;
+      wheelPointModel(omega, &u, &H3);
+      // Inequality constraint, applied only when violated: pulled back to the bound.
+      if (std::abs(u.x()) > min_speed)
+        wheelPointUpdate(omega, 0, std::copysign(min_speed, u.x()), config_.wss_sigma,
+                         &stats_bound_);
+    }
     if (config_.nhc) nhcUpdate(omega);
   }
 
@@ -249,7 +276,9 @@ class ErrorStateFilter {
     (*stats)["wss_updates"] = stats_wss_;
     (*stats)["nhc_updates"] = stats_nhc_;
     (*stats)["zupt_updates"] = stats_zupt_;
+    (*stats)["zaru_updates"] = stats_zaru_;
     (*stats)["wheel_dropouts"] = stats_dropouts_;
+    (*stats)["dropout_bound_updates"] = stats_bound_;
     (*stats)["gated_updates"] = stats_gated_;
     (*stats)["final_accel_bias_norm"] = ba_.norm();
     (*stats)["final_gyro_bias_norm"] = bg_.norm();
@@ -262,6 +291,21 @@ class ErrorStateFilter {
 
  private:
   static Matrix3d graph_skew(const Vector3d& v) { return so3::skew(v); }
+
+  // Stationary when the mean acceleration and angular rate of the last zupt_window_s are
+  // small: a car creeping below the wheel sensor's min_speed still accelerates or turns.
+  bool stationary() const {
+    if (recent_.size() < 2 || recent_.back().t - recent_.front().t < 0.5 * config_.zupt_window_s)
+      return false;
+    Vector3d a = Vector3d::Zero(), w = Vector3d::Zero();
+    for (const MotionSample& m : recent_) {
+      a += m.a_w;
+      w += m.omega;
+    }
+    a /= double(recent_.size());
+    w /= double(recent_.size());
+    return a.norm() < config_.zupt_max_accel && w.norm() < config_.zupt_max_gyro;
+  }
 
   ImuReading readingAt(double t) const {
     const ImuSample& a = imu_[k_];
@@ -282,6 +326,9 @@ class ErrorStateFilter {
     const Matrix3d R1 = q1.toRotationMatrix();
     const Matrix3d R_mid = (q_ * so3::exp(0.5 * dt * w_mid)).toRotationMatrix();
     const Vector3d acc_w = 0.5 * (R0 * a0 + R1 * a1) + g_w_;
+    recent_.push_back({t_ + dt, acc_w, w_mid});
+    while (!recent_.empty() && recent_.front().t < t_ + dt - config_.zupt_window_s)
+      recent_.pop_front();
     p_ += v_ * dt + 0.5 * acc_w * dt * dt;
     v_ += acc_w * dt;
     q_ = q1;
@@ -344,6 +391,7 @@ class ErrorStateFilter {
               const Eigen::Matrix<double, M, M>& R) {
     const Eigen::Matrix<double, 15, M> PHt = P_ * H.transpose();
     const Eigen::Matrix<double, M, M> S = H * PHt + R;
+    if (!r.allFinite() || !S.allFinite()) throw Divergence{"non-finite measurement or covariance"};
     const Eigen::LDLT<Eigen::Matrix<double, M, M>> S_ldlt(S);
     if (S_ldlt.info() != Eigen::Success) throw Divergence{"singular innovation covariance"};
     const double chi2 = r.dot(S_ldlt.solve(r));
@@ -388,6 +436,15 @@ class ErrorStateFilter {
   Mat15 P_ = Mat15::Zero();
 
   int stats_wss_ = 0, stats_nhc_ = 0, stats_zupt_ = 0, stats_dropouts_ = 0, stats_gated_ = 0;
+  int stats_bound_ = 0, stats_zaru_ = 0;
+  double var_gyro_sample_ = 0.0;
+  // Bias-corrected world acceleration and angular rate of the last zupt_window_s, for the
+  // stationarity test.
+  struct MotionSample {
+    double t;
+    Vector3d a_w, omega;
+  };
+  std::deque<MotionSample> recent_;
 };
 
 using Clock = std::chrono::steady_clock;
@@ -452,8 +509,9 @@ RunOutput EkfEstimator::run(const datasets::Dataset& dataset) {
         if (wheel[w].t > t_last_imu) break;
         const auto t0 = Clock::now();
         filter.propagateTo(wheel[w].t);
+        filter.checkHealth();
         const auto t1 = Clock::now();
-        filter.wheelUpdate(wheel[w].speed);
+        filter.wheelUpdate(wheel[w].speed, dataset.calib.wheel.min_speed);
         filter.checkHealth();
         const auto t2 = Clock::now();
         prop_s += seconds(t0, t1);

@@ -22,10 +22,12 @@ namespace {
 // Running sums of a block of IMU samples: mean and per-axis population std.
 struct ImuMoments {
   int n = 0;
+  bool non_finite = false;
   Vector3d sum_gyro = Vector3d::Zero(), sum_gyro2 = Vector3d::Zero();
   Vector3d sum_accel = Vector3d::Zero(), sum_accel2 = Vector3d::Zero();
 
   void add(const ImuSample& s) {
+    if (!s.gyro.allFinite() || !s.accel.allFinite()) non_finite = true;
     ++n;
     sum_gyro += s.gyro;
     sum_gyro2 += s.gyro.cwiseAbs2();
@@ -33,6 +35,7 @@ struct ImuMoments {
     sum_accel2 += s.accel.cwiseAbs2();
   }
   void add(const ImuMoments& o) {
+    non_finite = non_finite || o.non_finite;
     n += o.n;
     sum_gyro += o.sum_gyro;
     sum_gyro2 += o.sum_gyro2;
@@ -143,6 +146,10 @@ InitResult detectStandstill(const std::vector<ImuSample>& imu,
   }
   prefix.add(imu[end++]);  // the sample reaching min_duration_s
   const double t_min_end = imu[end - 1].t;
+  if (prefix.non_finite) {
+    r.message = "standstill: non-finite IMU samples within the first init.min_duration_s";
+    return r;
+  }
   if ((prefix.stdGyro().array() > config.max_gyro_std).any() ||
       (prefix.stdAccel().array() > config.max_accel_std).any()) {
     r.message = "standstill: no quiet start (first " + std::to_string(config.min_duration_s) +
@@ -168,6 +175,10 @@ InitResult detectStandstill(const std::vector<ImuSample>& imu,
       block.add(imu[block_end++]);
     if (block.n < 2) {
       stop_reason = "end of the data";
+      break;
+    }
+    if (block.non_finite) {
+      stop_reason = "non-finite IMU samples";
       break;
     }
     const bool quiet = !(block.stdGyro().array() > config.max_gyro_std).any() &&
@@ -297,6 +308,10 @@ InitResult initializeMovingStart(const std::vector<ImuSample>& imu,
     last_imu = &s;
   }
   const Vector3d g_b = g_sum / n;
+  if (!g_b.allFinite() || !(g_b.norm() > 0.0)) {
+    r.message = "moving start: non-finite IMU or wheel samples in the window";
+    return r;
+  }
   r.found = true;
   r.mode = "moving";
   r.t_start = ta;

@@ -15,9 +15,11 @@
 // axes = body axes):
 //   WSS      z = speed,  h = e_xᵀ (R_w_bᵀ v_w_b + ω × p_b_o)          σ = ekf.wss_sigma
 //   NHC      0 = e_yᵀ (…), 0 = e_zᵀ (…)  (no side slip, no jump)      σ = ekf.nhc_*_sigma
-//   ZUPT     when the wheel reads 0 and the gyro is quiet: v_w_b = 0  σ = ekf.zupt_sigma
+//   ZUPT     when the wheel reads 0 and the IMU is still: v_w_b = 0    σ = ekf.zupt_sigma
+//   ZARU     with each ZUPT: gyro reading = b_g     σ = gyro noise density · √(IMU rate)
 // A zero reading that fails the ZUPT test (a dropout below calib.wheel.min_speed while still
-// rolling) is skipped, as is any update whose normalized innovation fails the χ² gate.
+// rolling) only bounds the speed (|s| < min_speed, ekf.dropout_bound) and keeps the NHC. Any
+// update whose normalized innovation fails the χ² gate is skipped.
 //
 // Initialization: standstill_init.h (standstill, else moving start). After a standstill the
 // initial tilt and horizontal accel bias are correlated in P (only their sum is observed at
@@ -42,10 +44,21 @@ struct EkfConfig {
   bool nhc = true;
   double nhc_lateral_sigma = 0.05;   // m/s: tyre side slip of a car at parking speed
   double nhc_vertical_sigma = 0.05;  // m/s: suspension travel, road bumps
-  // Zero-velocity update when the wheel reads 0 and |ω − b_g| stays below zupt_max_gyro.
+  // Zero-velocity update when the wheel reads 0 and the car is stationary: the means of the
+  // bias-corrected world acceleration and angular rate over the last zupt_window_s stay below
+  // the thresholds (a car creeping below the wheel sensor's min_speed shows in both; the
+  // window mean of BMI088 noise is ~0.004 m/s² and ~5e-4 rad/s).
   bool zupt = true;
-  double zupt_sigma = 0.01;     // m/s
-  double zupt_max_gyro = 0.02;  // rad/s (≈ 1.1 °/s)
+  double zupt_sigma = 0.01;      // m/s
+  double zupt_max_gyro = 0.02;   // rad/s (≈ 1.1 °/s)
+  double zupt_max_accel = 0.05;  // m/s² (≈ 0.3° of tilt error)
+  double zupt_window_s = 0.2;    // s
+  // With every ZUPT also a zero-angular-rate update (gyro reading = b_g): the yaw-rate bias
+  // is otherwise observable only in turns at speed.
+  bool zaru = true;
+  // A zero reading that is not a standstill bounds the speed: |s| < calib.wheel.min_speed,
+  // applied as a WSS update onto the bound when the estimate leaves it.
+  bool dropout_bound = true;
   // χ² gate on every update (probability of the acceptance region); ≥ 1 disables the gate.
   double gate_probability = 0.9999;
   // Initial uncertainty of the biases (1σ per axis). The accel figure covers a third of the

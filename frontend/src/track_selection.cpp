@@ -3,17 +3,34 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 
 namespace vipsodom::frontend::detail {
 namespace {
 
-// Rays more than ~84° off the optical axis have no useful pinhole image (x/z explodes); they
-// skip the RANSAC (they are kept, not tested), which matters for wide fisheyes only.
+// Rays more than ~84° off the optical axis have no useful pinhole image (x/z explodes): they
+// do not take part in estimating F (they are still classified, see sphericalEpipolarError).
 constexpr double kMinBearingZForRansac = 0.1;
 // findFundamentalMat needs 7 points; 8 leaves at least one degree of freedom to vote with.
 constexpr int kMinRansacPoints = 8;
+
+// Epipolar error of the bearing pair (f0, f1) under f1ᵀ E f0 = 0, on the unit spheres: the
+// angle between each bearing and the epipolar plane of the other one (E f0 resp. Eᵀ f1), the
+// larger of the two, in radians. For rays near the optical axis this is the pinhole distance
+// from the epipolar line / focal length (the metric of OpenCV's FM_RANSAC and of VINS), but it
+// does not grow like 1/cos² of the incidence angle towards a fisheye's rim.
+double sphericalEpipolarError(const Eigen::Matrix3d& E, const Eigen::Vector3d& f0,
+                              const Eigen::Vector3d& f1) {
+  const Eigen::Vector3d n1 = E * f0;
+  const Eigen::Vector3d n0 = E.transpose() * f1;
+  const double r = std::abs(f1.dot(n1));  // = |f0 · n0|
+  // At an epipole the plane is undefined and the constraint says nothing about the pair.
+  const double sin1 = n1.norm() > 1e-12 ? r / n1.norm() : 0.0;
+  const double sin0 = n0.norm() > 1e-12 ? r / n0.norm() : 0.0;
+  return std::asin(std::min(1.0, std::max(sin0, sin1)));
+}
 
 }  // namespace
 
@@ -95,9 +112,23 @@ std::vector<bool> TrackSelection::ransacOutliers(const std::vector<TrackedFeatur
       cv::findFundamentalMat(prev_px, cur_px, cv::USAC_DEFAULT, config_.ransac_threshold_px,
                              config_.ransac_confidence, inlier_mask);
   // No model (degenerate sample set): nothing can be called an outlier.
-  if (F.empty() || inlier_mask.size() != index.size()) return outlier;
-  for (std::size_t k = 0; k < index.size(); ++k)
-    if (!inlier_mask[k]) outlier[index[k]] = true;
+  if (F.rows < 3 || F.cols != 3) return outlier;
+  // OpenCV's mask measures on the virtual pinhole, which magnifies noise by 1/cos² of the
+  // incidence angle (15x at 75°): classify every pair on the sphere instead, with the same
+  // threshold in pixel-equivalents (radians × fx). E = Kᵀ F K of the virtual pinhole.
+  Eigen::Matrix3d F_e, K = Eigen::Matrix3d::Identity();
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) F_e(r, c) = F.at<double>(r, c);
+  K(0, 0) = K(1, 1) = fx_;
+  K(0, 2) = cx_;
+  K(1, 2) = cy_;
+  const Eigen::Matrix3d E = K.transpose() * F_e * K;
+  for (std::size_t i = 0; i < tracks.size(); ++i) {
+    const TrackedFeature& prev = previous_[previous_index_.at(tracks[i].id)];
+    const double d = fx_ * sphericalEpipolarError(E, prev.bearing_c.normalized(),
+                                                  tracks[i].bearing_c.normalized());
+    outlier[i] = d > config_.ransac_threshold_px;
+  }
   return outlier;
 }
 

@@ -188,9 +188,9 @@ TEST(MeasurementTracker, RansacRemovesMovedIdsOnAFisheyeScene) {
   T_c1_c0.linear() =
       Eigen::AngleAxisd(0.06, Eigen::Vector3d(0.1, 1.0, 0.05).normalized()).toRotationMatrix();
   T_c1_c0.translation() = Eigen::Vector3d(0.25, -0.03, -0.6);
-  // Measured (seeds 1, 2, 3): outliers removed 38/41, 32/33, 36/36; inliers removed 3/338,
-  // 5/345, 6/332 (the latter mostly rays beyond 60°, where the virtual pinhole magnifies the
-  // pixel noise by 1/cos²).
+  // Measured (seeds 1, 2, 3): outliers removed 38/41, 32/33, 34/36; inliers removed 0/338,
+  // 0/345, 0/332. (Classifying on the virtual pinhole instead of the sphere removed 3–6
+  // inliers, mostly rays beyond 60° where the pinhole magnifies the noise by 1/cos².)
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const RansacScenario s = runRansacScenario(T_c1_c0, seed);
     ASSERT_GT(s.outliers, 15) << "seed " << seed;
@@ -204,7 +204,7 @@ TEST(MeasurementTracker, RansacRemovesMovedIdsOnAFisheyeScene) {
 TEST(MeasurementTracker, RansacKeepsInliersAtStandstill) {
   // No camera motion (the car at rest): every F fitting the noise is close to a
   // skew-symmetric one; the inliers must survive it.
-  // Measured (seeds 4, 5): inliers removed 7/344, 1/351; outliers removed 28/29, 31/33.
+  // Measured (seeds 4, 5): inliers removed 0/344, 0/351; outliers removed 28/29, 31/33.
   for (std::uint64_t seed : {4u, 5u}) {
     const RansacScenario s = runRansacScenario(Eigen::Isometry3d::Identity(), seed);
     ASSERT_GT(s.inliers, 250);

@@ -114,8 +114,12 @@ std::map<TableLayout, LayoutSpec> makeLayoutSpecs() {
                          "association",
                          "Parking-slot association: hard match (VISSLAM) vs SORT",
                          {}};
+  // VISSLAM (its own back end, hard match) as a reference, not ranked: the paper's comparison
+  // is hard match vs SORT with the same VIPS-Odom back end.
+  ColumnSpec visslam_reference = method("VISSLAM", "visslam", "");
+  visslam_reference.rank_group = -1;
   association.columns = {method("Hard match", "vips_hardmatch", "hard match"),
-                         method("SORT", "vips", "SORT")};
+                         method("SORT", "vips", "SORT"), visslam_reference};
   specs[association.layout] = association;
 
   LayoutSpec reweighting{

@@ -7,6 +7,7 @@
 
 #include "test_table_fixture.h"
 #include "vipsodom/experiments/sweep.h"
+#include "vipsodom/experiments/table.h"
 
 namespace {
 
@@ -161,6 +162,48 @@ TEST(SweepConfig, ShippedSweepsExpand) {
   }
   EXPECT_GE(checked, 4);
   EXPECT_TRUE(fs::is_directory(directory));
+}
+
+TEST(SweepConfig, EveryShippedSweepFeedsEveryColumnOfItsTableLayout) {
+  // The folders a sweep writes and the folders a table layout reads must agree: fill the tree
+  // of each shipped sweep (two trajectories, one seed) with made-up metrics, build its table.
+  vipsodom::testing::TemporaryDirectory dir("sweep_layouts");
+  const std::vector<std::tuple<std::string, TableLayout, std::vector<std::string>>> cases = {
+      {"main", TableLayout::kMain, {"EKF", "VISSLAM", "VINS", "VIPS-Odom"}},
+      {"smoke", TableLayout::kMain, {"EKF", "VIPS-Odom"}},
+      {"ablation", TableLayout::kAblation, {"VINS", "Ours(+front)", "Ours(+back)", "Ours(+both)"}},
+      {"sensitivity",
+       TableLayout::kSensitivity,
+       {"N=50", "N=110", "N=200", "Std.", "N=50", "N=110", "N=200", "Std.", "K=7", "K=10", "K=13",
+        "Std.", "K=7", "K=10", "K=13", "Std."}},
+      {"association", TableLayout::kAssociation, {"Hard match", "SORT", "VISSLAM"}},
+      {"reweighting", TableLayout::kReweighting, {"without reweighting", "with reweighting"}}};
+  for (const auto& [sweep, layout, headers] : cases) {
+    SweepConfig config = loadSweepConfig(resolveSweepPath(sweep));
+    config.lots = {"lot1"};
+    config.trajectories = {"straight_0deg", "round"};
+    config.seeds = {1};
+    double ate = 0.1;
+    for (const SweepJob& job : expandSweep(config, dir.path())) {
+      RunMetrics metrics;
+      metrics.ate_rmse = metrics.ate_mean = metrics.ate_median = (ate += 0.01);
+      metrics.ate_std = metrics.ate_min = metrics.ate_max = ate;
+      writeRunResults(dir.path(), job.id, {}, job.resolved_config_yaml, metrics);
+    }
+    TableOptions options;
+    options.layout = layout;
+    options.sweep = sweep;
+    const Table table = buildTable(scanResults(dir.path()), options);
+    std::vector<std::string> got;
+    for (const TableColumn& column : table.columns) got.push_back(column.header);
+    EXPECT_EQ(got, headers) << sweep;
+    for (const TableRow& row : table.rows) {
+      for (std::size_t c = 0; c < row.cells.size(); ++c) {
+        EXPECT_EQ(row.cells[c].kind, TableCell::Kind::kValue)
+            << sweep << " " << row.label << " " << got[c];
+      }
+    }
+  }
 }
 
 // --- The runner, with stand-in executables ----------------------------------------------------

@@ -24,7 +24,8 @@
 //               <method>@frontend.max_features=<N> and <method>@backend.window_size=<K>; the
 //               shared default setting (N = 110, K = 10) may also be stored as the plain
 //               <method> folder or with both keys.
-//   association sweep association: vips_hardmatch (hard match) | vips (SORT)
+//   association sweep association: vips_hardmatch (hard match) | vips (SORT) | visslam
+//               (reference, not ranked)
 //   reweighting sweep reweighting: vips_noreweight (without) | vips (with)
 // Columns without any run are dropped (and named in a note); with compare-paper the paper's
 // number for the same row and method follows each column ("(paper)"), kept even when ours has

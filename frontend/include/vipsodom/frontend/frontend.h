@@ -81,6 +81,16 @@ class FeatureTracker {
   // Image mode: `image` (8-bit grey or BGR); `measurements` is ignored.
   // Applies the selection policy (max_features, min_distance_px, longest tracks first) and
   // the outlier rejection, and returns the frame's features with bearings.
+  // Policy (as VINS-Mono): tracks continuing from the previous output frame go first, longest
+  // first, each blocking a disc of min_distance_px; then new ids (measurement mode: input
+  // order; image mode: Shi–Tomasi strength) fill up to max_features. An id that was output
+  // and is then missing from an output frame for any reason (not measured, lost, masked,
+  // unprojectable, outlier) is never output again, so an id is always one unbroken track.
+  // Outliers: fundamental-matrix USAC between the previous and this frame on a virtual
+  // pinhole (focal length fx), every pair then classified by its epipolar angle on the unit
+  // sphere × fx (≤ ransac_threshold_px), so a fisheye's rim is not penalized; image mode adds
+  // the forward–backward KLT check. rejected_outliers counts both tests.
+  // Image-mode ids count up from 0 and are never reused, not even after reset().
   virtual FeatureFrame track(double t, const cv::Mat& image,
                              const std::vector<FeatureMeasurement>& measurements) = 0;
   // Forget all tracks (after an estimator reset).
@@ -94,7 +104,10 @@ std::unique_ptr<FeatureTracker> makeFeatureTracker(const FrontendConfig& config,
 // Merges slot-corner features (already projected into the camera) into a frame: a corner
 // closer than ps_min_distance_px to an ordinary feature replaces it; corners keep their ids
 // (slotCornerFeatureId) so the same physical corner is one landmark over frames. Returns the
-// number of corners added. No-op when !config.ps_features.
+// number of corners added. No-op when !config.ps_features. Corners do not count against
+// max_features, never replace other corners, get track_length 1 (no history here) and a
+// repeated corner id is added once. The tracker is unaffected: a feature hidden by a corner
+// is still tracked and reappears (same id) when the corner is gone.
 int injectSlotCorners(const FrontendConfig& config,
                       const std::vector<perception::BevCornerFeature>& corners,
                       FeatureFrame& frame);
@@ -102,7 +115,9 @@ int injectSlotCorners(const FrontendConfig& config,
 // Keyframe decision as VINS: the mean parallax (pixels, rotation-compensated when
 // R_ck_clast is given: the rotation from the last keyframe's camera to this frame's camera,
 // e.g. from gyro integration) over the features shared with the last keyframe ≥ threshold,
-// or fewer than keyframe_min_tracked shared features.
+// or fewer than keyframe_min_tracked shared features. Parallax of a feature = the angle
+// between its bearing and the keyframe's (rotated by R_ck_clast when given) × fx; slot
+// corners count like any feature.
 class KeyframeSelector {
  public:
   KeyframeSelector(const FrontendConfig& config, const perception::CameraModel& camera);

@@ -143,8 +143,7 @@ class ErrorStateFilter {
               : boost::math::quantile(boost::math::chi_squared(dof), config.gate_probability);
   }
 
-  void initialize(const InitResult& init, const InitConfig& init_config) {
-    (void)init_config;
+  void initialize(const InitResult& init) {
     t_ = init.t_end;
     k_ = 0;
     while (k_ + 1 < imu_.size() && imu_[k_ + 1].t <= t_) ++k_;
@@ -167,7 +166,7 @@ class ErrorStateFilter {
       // is as uncertain as its prior.
       const double sigma_h = std::hypot(config_.accel_bias_prior_sigma / g, init.tilt_sigma);
       const Matrix3d P_th = sigma_h * sigma_h * horizontal + kYawSigma * kYawSigma * vertical;
-      const Matrix3d U = graph_skew(g * up_b);
+      const Matrix3d U = so3::skew(g * up_b);
       const double sigma_free = std::max(init.tilt_sigma * g, 1e-3);
       P_.block<3, 3>(kTh, kTh) = P_th;
       P_.block<3, 3>(kBa, kBa) =
@@ -290,8 +289,6 @@ class ErrorStateFilter {
   const Mat15& covariance() const { return P_; }
 
  private:
-  static Matrix3d graph_skew(const Vector3d& v) { return so3::skew(v); }
-
   // Stationary when the mean acceleration and angular rate of the last zupt_window_s are
   // small: a car creeping below the wheel sensor's min_speed still accelerates or turns.
   bool stationary() const {
@@ -478,7 +475,7 @@ RunOutput EkfEstimator::run(const datasets::Dataset& dataset) {
   out.stats["init_standstill"] = init.mode == "standstill" ? 1.0 : 0.0;
 
   ErrorStateFilter filter(config_, dataset);
-  filter.initialize(init, init_);
+  filter.initialize(init);
 
   const std::vector<WheelSample>& wheel = dataset.wheel;
   const std::vector<double>& frames = dataset.camera_frame_times;

@@ -5,12 +5,15 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 
 #include "vipsodom/datasets/sim_bev.h"
 #include "vipsodom/datasets/sim_random.h"
+#include "vipsodom/datasets/sim_surround.h"
+#include "vipsodom/perception/bev_stitcher.h"
 
 namespace vipsodom::datasets {
 
@@ -54,6 +57,22 @@ class SectionReader {
     }
     if (v.size() != 3) throw std::invalid_argument(context_ + "." + key + ": expected [x, y, z]");
     *value = Eigen::Vector3d(v[0], v[1], v[2]);
+  }
+  void read(const std::string& key, std::string* value, const std::set<std::string>& accepted) {
+    seen_.insert(key);
+    if (!node_ || !node_[key]) return;
+    std::string text;
+    try {
+      text = node_[key].as<std::string>();
+    } catch (const YAML::Exception&) {
+    }
+    if (!accepted.count(text)) {
+      std::string list;
+      for (const std::string& a : accepted) list += (list.empty() ? "" : ", ") + a;
+      throw std::invalid_argument(context_ + "." + key + ": expected one of " + list + ", got '" +
+                                  text + "'");
+    }
+    *value = text;
   }
   // Unknown keys are errors (ARCHITECTURE §6).
   void finish() const {
@@ -194,6 +213,10 @@ SimConfig SimConfig::fromYaml(const YAML::Node& node, const std::string& context
     r.read("rate_hz", &c.bev.rate_hz);
     r.read("size_px", &c.bev.size_px);
     r.read("extent_m", &c.bev.extent_m);
+    r.read("renderer", &c.bev.renderer, {"direct", "surround"});
+    r.read("surround_width_px", &c.bev.surround_width_px);
+    r.read("surround_height_px", &c.bev.surround_height_px);
+    r.read("surround_supersampling", &c.bev.surround_supersampling);
     r.finish();
   }
   {
@@ -349,15 +372,11 @@ Simulation simulate(const std::string& lot, const std::string& maneuver, std::ui
                                         Eigen::Vector2d(3.896 - p_v_b.x(), 0.98 - p_v_b.y()));
   Dataset& d = sim.dataset;
   d.name = lot + "/" + sim.plan.spec.name + "/seed" + std::to_string(seed);
-  {
-    perception::CameraRig front_only;
-    const perception::CameraRig scaled = config.camera.image_scale == 1.0
-                                             ? sim.rig_body
-                                             : sim.rig_body.scaled(config.camera.image_scale);
-    const perception::RigCamera& front = scaled.camera("front");
-    front_only.addCamera("front", front.model, front.T_b_c);
-    d.calib.rig = front_only;
-  }
+  // All four cameras, front first (camera 0, which the features refer to).
+  d.calib.rig = config.camera.image_scale == 1.0 ? sim.rig_body
+                                                 : sim.rig_body.scaled(config.camera.image_scale);
+  if (d.calib.rig.camera(0).name != "front")
+    throw std::logic_error("simulate: the rig must list the front camera first");
   d.calib.imu = {config.imu.gyro_noise_density, config.imu.accel_noise_density,
                  config.imu.gyro_random_walk, config.imu.accel_random_walk};
   d.calib.imu_rate_hz = config.imu.rate_hz;
@@ -384,7 +403,8 @@ Simulation simulate(const std::string& lot, const std::string& maneuver, std::ui
   d.calib.notes["wheel"] =
       "rear-right wheel, track 1.69 m (hw.prototxt), tyre scale error uniform +-1 %, 0.01 km/h "
       "CAN resolution, reports 0 below min_speed; speed signed by the gear";
-  d.calib.notes["cameras"] = "front fisheye of ../shared/data/surround-rig/hw.prototxt";
+  d.calib.notes["cameras"] =
+      "the four fisheyes of ../shared/data/surround-rig/hw.prototxt; features: camera 0 (front)";
   if (config.noise_free) d.calib.notes["noise"] = "noise_free: no noise, bias, scale error";
 
   // --- IMU, wheel and ground truth at their rates ------------------------------------------
@@ -596,11 +616,49 @@ Simulation simulate(const std::string& lot, const std::string& maneuver, std::ui
   std::vector<Eigen::Isometry3d> bev_poses;
   for (double t : d.bev_frame_times)
     bev_poses.push_back(toIsometry(bodyKinematics(traj, p_v_b, t)));
-  d.bev_image = [world_ptr, renderer, bev_poses, seed](std::size_t i) {
-    if (i >= bev_poses.size())
-      throw std::out_of_range("BEV frame " + std::to_string(i) + " out of range");
-    return renderer->render(bev_poses[i], seed * 1000003ull + i);
-  };
+  if (config.bev.renderer == "surround") {
+    // Built on first use: the renderer's tables and paint map take seconds and ~30 MB.
+    struct LazySurround {
+      std::once_flag once;
+      std::unique_ptr<SurroundRenderer> renderer;
+      std::unique_ptr<perception::BevStitcher> stitcher;
+    };
+    auto lazy = std::make_shared<LazySurround>();
+    SurroundRenderOptions options;
+    options.width_px = config.bev.surround_width_px;
+    options.height_px = config.bev.surround_height_px;
+    options.supersampling = config.bev.surround_supersampling;
+    const perception::CameraRig rig_body = sim.rig_body;
+    const Eigen::AlignedBox2d footprint_b = sim.footprint_b;
+    const perception::BevGeometryConfig bev_config = d.calib.bev;
+    // Fail at simulate() time, not at the first image, on bad sizes.
+    if (options.width_px <= 0 || options.height_px <= 0 || options.supersampling < 1)
+      throw std::invalid_argument(
+          "bev.surround_width_px, surround_height_px and surround_supersampling must be "
+          "positive");
+    d.bev_image = [world_ptr, lazy, options, rig_body, footprint_b, bev_config, bev_poses,
+                   seed](std::size_t i) {
+      if (i >= bev_poses.size())
+        throw std::out_of_range("BEV frame " + std::to_string(i) + " out of range");
+      std::call_once(lazy->once, [&] {
+        lazy->renderer = std::make_unique<SurroundRenderer>(*world_ptr, rig_body, footprint_b,
+                                                            bev_config.ground_z_b, options);
+        perception::BevStitcherOptions stitch;
+        stitch.masked_region_b = footprint_b;
+        lazy->stitcher = std::make_unique<perception::BevStitcher>(
+            lazy->renderer->rig(), perception::BevGeometry(bev_config), stitch);
+      });
+      cv::Mat image;
+      lazy->stitcher->stitch(lazy->renderer->render(bev_poses[i], seed * 1000003ull + i), image);
+      return image;
+    };
+  } else {
+    d.bev_image = [world_ptr, renderer, bev_poses, seed](std::size_t i) {
+      if (i >= bev_poses.size())
+        throw std::out_of_range("BEV frame " + std::to_string(i) + " out of range");
+      return renderer->render(bev_poses[i], seed * 1000003ull + i);
+    };
+  }
   return sim;
 }
 

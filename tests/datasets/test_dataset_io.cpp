@@ -96,7 +96,7 @@ TEST_F(DatasetIoTest, RoundTripIsExact) {
   EXPECT_EQ(a.calib.imu.gyro_noise_density, b.calib.imu.gyro_noise_density);
   EXPECT_EQ(a.calib.wheel.p_b_o, b.calib.wheel.p_b_o);
   EXPECT_EQ(a.calib.bev.center_b, b.calib.bev.center_b);
-  ASSERT_EQ(b.calib.rig.size(), 1u);
+  ASSERT_EQ(b.calib.rig.size(), 4u);  // the four surround cameras, front first
   EXPECT_TRUE(a.calib.rig.camera(0).T_b_c.isApprox(b.calib.rig.camera(0).T_b_c, 1e-15));
   EXPECT_EQ(a.calib.notes, b.calib.notes);
   // Writing what was read reproduces every data file byte for byte. (calib.yaml may differ

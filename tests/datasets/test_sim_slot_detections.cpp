@@ -285,6 +285,18 @@ TEST(SimSlotDetections, ConfigIsReadValidatedAndTheShippedDefaultsAgree) {
   EXPECT_DOUBLE_EQ(a.confidence_false_mean, b.confidence_false_mean);
   EXPECT_DOUBLE_EQ(a.confidence_false_sigma, b.confidence_false_sigma);
   EXPECT_DOUBLE_EQ(a.confidence_min, b.confidence_min);
+  EXPECT_EQ(shipped.bev.renderer, SimConfig().bev.renderer);
+  EXPECT_EQ(shipped.bev.surround_width_px, SimConfig().bev.surround_width_px);
+  EXPECT_EQ(shipped.bev.surround_height_px, SimConfig().bev.surround_height_px);
+  EXPECT_EQ(shipped.bev.surround_supersampling, SimConfig().bev.surround_supersampling);
+  try {
+    SimConfig::fromYaml(YAML::Load("bev: {renderer: raytrace}"), "x.yaml");
+    FAIL() << "expected an exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("x.yaml: bev.renderer: expected one of direct, surround"),
+              std::string::npos)
+        << e.what();
+  }
 }
 
 // ---- calibration (disabled: a measurement, not a check) ------------------------------------

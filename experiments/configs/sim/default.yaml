@@ -63,6 +63,12 @@ bev:
   rate_hz: 10
   size_px: 576
   extent_m: 11.32
+  # Dataset::bev_image: "direct" (sim_bev.h, fast approximation of the IPM artifacts) or
+  # "surround" (IPM of the four ray-cast fisheye views, sim_surround.h; ~1 s per frame).
+  renderer: direct
+  surround_width_px: 960      # fisheye render size (the rig's 1920x1080 intrinsics scaled)
+  surround_height_px: 540
+  surround_supersampling: 2   # 2x2 rays per pixel (anti-aliasing)
 # Simulated slot detections (Dataset::bev_slot_detections, slot_detections.csv; model in
 # datasets/include/vipsodom/datasets/sim_slot_detections.h). d = distance from the BEV centre
 # divided by half the image width (the paper's reweighting distance). Sources:

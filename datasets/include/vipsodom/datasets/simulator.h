@@ -68,6 +68,14 @@ struct BevSimConfig {
   double rate_hz = 10.0;
   int size_px = 576;
   double extent_m = 11.32;
+  // What Dataset::bev_image renders: "direct" (sim_bev.h: fast, documented approximations of
+  // the IPM artifacts) or "surround" (IPM, perception/bev_stitcher.h, of the four fisheye views
+  // ray-cast by sim_surround.h at surround_width_px × surround_height_px with
+  // surround_supersampling² rays per pixel: the real stretching, about a second per frame).
+  std::string renderer = "direct";
+  int surround_width_px = 960;
+  int surround_height_px = 540;
+  int surround_supersampling = 2;
 };
 
 struct SimConfig {
@@ -106,11 +114,11 @@ struct Simulation {
   std::vector<std::int64_t> outlier_feature_ids;
 };
 
-// Simulates one maneuver of one lot. Dataset::calib.rig holds the front camera only (features
-// refer to camera 0); the BEV image of any frame is rendered on demand by
-// Dataset::bev_image. Dataset::bev_slots holds the ground-truth slots of every BEV frame,
-// Dataset::bev_slot_detections the simulated detector output drawn from them. Throws
-// std::invalid_argument for unknown lots/maneuvers.
+// Simulates one maneuver of one lot. Dataset::calib.rig holds the four surround cameras
+// (front, left, rear, right, at camera.image_scale; the features refer to camera 0 = front);
+// the BEV image of any frame is rendered on demand by Dataset::bev_image. Dataset::bev_slots holds
+// the ground-truth slots of every BEV frame, Dataset::bev_slot_detections the simulated detector
+// output drawn from them. Throws std::invalid_argument for unknown lots/maneuvers.
 Simulation simulate(const std::string& lot, const std::string& maneuver, std::uint64_t seed,
                     const SimConfig& config = {});
 

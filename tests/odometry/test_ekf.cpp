@@ -238,7 +238,12 @@ TEST(EkfEstimator, MethodConfigFileParsesToTheDefaults) {
   // The file writes the defaults out: the header and the file must not drift apart.
   const EkfConfig d;
   const EkfConfig& c = ekf->config();
+  EXPECT_EQ(c.imu_noise_scale, d.imu_noise_scale);
   EXPECT_EQ(c.wss_sigma, d.wss_sigma);
+  EXPECT_EQ(c.nhc, d.nhc);
+  EXPECT_EQ(c.zupt, d.zupt);
+  EXPECT_EQ(c.zaru, d.zaru);
+  EXPECT_EQ(c.dropout_bound, d.dropout_bound);
   EXPECT_EQ(c.nhc_lateral_sigma, d.nhc_lateral_sigma);
   EXPECT_EQ(c.nhc_vertical_sigma, d.nhc_vertical_sigma);
   EXPECT_EQ(c.zupt_sigma, d.zupt_sigma);
@@ -260,6 +265,8 @@ TEST(EkfEstimator, MethodConfigFileParsesToTheDefaults) {
   EXPECT_EQ(ci.max_gyro_mean_change, di.max_gyro_mean_change);
   EXPECT_EQ(ci.max_accel_mean_change, di.max_accel_mean_change);
   EXPECT_EQ(ci.moving_window_s, di.moving_window_s);
+  EXPECT_EQ(ci.max_duration_s, di.max_duration_s);
+  EXPECT_EQ(ci.allow_moving_start, di.allow_moving_start);
 }
 
 TEST(EkfEstimator, ConfigErrorsNameTheKey) {

@@ -27,6 +27,9 @@ ekf:
   zupt_max_gyro: 0.02
   zupt_max_accel: 0.05
   zupt_window_s: 0.2
+  # With each ZUPT a zero-angular-rate update (gyro reads its bias): without it the yaw-rate
+  # bias is observable only in turns at speed.
+  zaru: true
   # A zero reading that is not a stop (creeping below calib.yaml wheel.min_speed) bounds
   # |speed| < min_speed.
   dropout_bound: true

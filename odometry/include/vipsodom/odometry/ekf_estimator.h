@@ -8,7 +8,8 @@
 // Propagation at every IMU sample (and to every measurement / output time in between, with the
 // IMU reading interpolated linearly): trapezoidal integration of the nominal state with
 // gravity (0, 0, −g) in the world, and the error covariance P ← Φ P Φᵀ + Q_d with
-// Φ = I + A·dt + (A·dt)²/2 and Q_d = G Q_c Gᵀ·dt from the dataset's continuous noise densities
+// Φ = I + A·dt + (A·dt)²/2 and Q_d = (Φ Q Φᵀ + Q)·dt/2, Q = G Q_c Gᵀ from the dataset's
+// continuous noise densities
 // (calib.imu: gyro/accel white noise and bias random walks, scaled by ekf.imu_noise_scale).
 //
 // Updates at every wheel sample, all at the wheel contact point o (lever arm p_b_o, wheel

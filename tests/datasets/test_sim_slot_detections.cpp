@@ -307,7 +307,7 @@ TEST(SimSlotDetections, ConfigIsReadValidatedAndTheShippedDefaultsAgree) {
 // the common offset (from the covariance of the two corners' errors), the recall of slots
 // with both entrance corners visible and with a hidden one, false positives per frame, the
 // occupancy error rate and the confidence of true/false detections.
-TEST(SimSlotDetections, DISABLED_CalibrateAgainstTheClassicalDetector) {
+void calibrateAgainstTheClassicalDetector(const SimConfig& config, size_t frame_step) {
   perception::ClassicalSlotDetector detector;
   struct Band {
     double lo, hi;
@@ -326,7 +326,7 @@ TEST(SimSlotDetections, DISABLED_CalibrateAgainstTheClassicalDetector) {
                                                         {"lot2", "left_90deg"},
                                                         {"lot1", "right_parallel"},
                                                         {"lot2", "straight_0deg"}}) {
-    const Simulation sim = simulate(lot, maneuver, 1);
+    const Simulation sim = simulate(lot, maneuver, 1, config);
     const Dataset& d = sim.dataset;
     const perception::BevGeometry bev(d.calib.bev);
     const double tol = perception::pointTolerancePx(bev.width());
@@ -339,7 +339,7 @@ TEST(SimSlotDetections, DISABLED_CalibrateAgainstTheClassicalDetector) {
       T.translation() = p.p;
       return T;
     };
-    for (size_t f = 0; f < d.bev_frame_times.size(); f += 10) {
+    for (size_t f = 0; f < d.bev_frame_times.size(); f += frame_step) {
       const double t = d.bev_frame_times[f];
       std::vector<const BevSlotObservation*> truth;
       for (const BevSlotObservation& s : d.bev_slots)
@@ -464,6 +464,18 @@ TEST(SimSlotDetections, DISABLED_CalibrateAgainstTheClassicalDetector) {
             << std::sqrt(std::max(0.0, conf_t2 / std::max(1, n_t) - mt * mt)) << ", false " << mf
             << " +- " << std::sqrt(std::max(0.0, conf_f2 / std::max(1, false_pos) - mf * mf))
             << "\n";
+}
+
+TEST(SimSlotDetections, DISABLED_CalibrateAgainstTheClassicalDetector) {
+  calibrateAgainstTheClassicalDetector(SimConfig{}, 10);
+}
+
+// The same on the IPM of the ray-cast fisheye views (bev.renderer: surround), which has the
+// real stretching towards the border; every 20th frame (about a second per frame).
+TEST(SimSlotDetections, DISABLED_CalibrateAgainstTheClassicalDetectorOnSurroundIpm) {
+  SimConfig config;
+  config.bev.renderer = "surround";
+  calibrateAgainstTheClassicalDetector(config, 20);
 }
 
 }  // namespace

@@ -88,6 +88,10 @@ slot_detection:
   sigma0_px: 0.5
   # [assumption] sigma(d) = sigma0 (1 + k d^2); k = 1.5 gives 0.82 px at d = 0.65, where most
   # PS2.0 marking points lie, matching [ps2] 0.81 px; 1.25 px at the image edge (d = 1).
+  # Supported by [surround]: the same detector on the IPM of the ray-cast fisheye views
+  # (bev.renderer: surround, every 20th frame, 97 frames; test ...OnSurroundIpm) gives a
+  # robust sigma of 0.27-0.35 px at d = 0.3-0.9 and 0.58 px at d > 0.9 (53 corners): a ratio
+  # of ~1.9 between edge and mid-image, the model's is 1.7.
   sigma_growth: 1.5
   # [assumption] corners flagged not visible are inferred from the slot shape.
   hidden_corner_sigma_factor: 3.0
@@ -95,7 +99,8 @@ slot_detection:
   # corners' errors is dominated by a few gross errors: 0.06-5.4 px^2, inconclusive).
   offset_sigma_px: 0.3
   # [sim] recall of slots with both entrance corners visible: 0.77 (d < 0.3), 0.64 (0.3-0.7),
-  # 0.50 (0.7-0.9), 0.36 (d > 0.9) -> miss = 0.25 + 0.40 min(d, 1)^2.
+  # 0.50 (0.7-0.9), 0.36 (d > 0.9) -> miss = 0.25 + 0.40 min(d, 1)^2. ([surround]: 0.68, 0.69,
+  # 0.59, 0.47, 0.48 in the bands 0-0.3-0.5-0.7-0.9-; 1.22 false positives per frame.)
   miss_center: 0.25
   miss_edge: 0.65
   # [sim] 0 of 63 slots with an entrance corner hidden (parked car / ego car) were found.

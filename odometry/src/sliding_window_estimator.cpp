@@ -257,6 +257,10 @@ class WindowRun {
     output_.stats["solver_iterations_mean"] =
         solves_ > 0 ? static_cast<double>(iterations_total_) / solves_ : 0.0;
     output_.resets = resets_;
+    const double frames = std::max<double>(1.0, static_cast<double>(output_.frame_timings.size()));
+    output_.stats["features_per_frame"] = static_cast<double>(features_total_) / frames;
+    output_.stats["parallax_px_mean"] = parallax_total_ / frames;
+    output_.stats["frames"] = static_cast<double>(output_.frame_timings.size());
     output_.stats["resets"] = resets_;
     output_.stats["wall_time_s"] = secondsSince(wall_start);
     return std::move(output_);
@@ -289,7 +293,8 @@ class WindowRun {
 
   void groupSlots() {
     if (!associator_) return;
-    if (config_.slots.source == "detections" && dataset_.bev_slot_detections.empty() && !dataset_.bev_slots.empty())
+    if (config_.slots.source == "detections" && dataset_.bev_slot_detections.empty() &&
+        !dataset_.bev_slots.empty())
       throw std::invalid_argument(
           "dataset '" + dataset_.name +
           "' has no slot detections (slot_detections.csv) for slots.source: detections; use "
@@ -393,6 +398,8 @@ class WindowRun {
     }
     frame.keyframe = selector_->decide(features, R_ck_clast ? &*R_ck_clast : nullptr);
     frame.tracked_features = static_cast<int>(features.features.size());
+    features_total_ += frame.tracked_features;
+    parallax_total_ += features.parallax_px;
     window_.push_back(std::move(frame));
     WindowFrame& newest = window_.back();
     if (newest.keyframe) ++keyframes_total_;
@@ -670,9 +677,13 @@ class WindowRun {
     else if (rotationAngleDeg(pose.rotation, predicted.rotation) > failure.max_rotation_jump_deg)
       why << "rotation jump " << rotationAngleDeg(pose.rotation, predicted.rotation) << " deg";
     if (failure.min_tracked_features > 0) {
+      // After a reset for lack of features the check re-arms only once features are back:
+      // a long dark stretch is one failure, not one every min_tracked_frames.
+      if (newest.tracked_features >= failure.min_tracked_features) feature_check_armed_ = true;
       few_features_frames_ =
           newest.tracked_features < failure.min_tracked_features ? few_features_frames_ + 1 : 0;
-      if (why.str().empty() && few_features_frames_ >= failure.min_tracked_frames)
+      if (why.str().empty() && feature_check_armed_ &&
+          few_features_frames_ >= failure.min_tracked_frames)
         why << "fewer than " << failure.min_tracked_features << " features for "
             << few_features_frames_ << " frames";
     }
@@ -681,6 +692,8 @@ class WindowRun {
 
   void handleFailure(double t, const std::string& reason) {
     ++resets_;
+    if (few_features_frames_ >= config_.failure.min_tracked_frames) feature_check_armed_ = false;
+    few_features_frames_ = 0;
     event(t, "failure", reason);
     if (resets_ > config_.failure.max_resets) {
       output_.failed = true;
@@ -702,7 +715,8 @@ class WindowRun {
         last_good_speed_bias_.velocity = state.v_w;
       }
     }
-    has_restart_state_ = true;
+    // Before the first good frame the restart state is the initialization itself.
+    has_restart_state_ = has_output_;
     clearWindow();
     event(t, "reset", "window cleared; restarting from the last good state");
     // A new window starts at this frame with the propagated state, so that the trajectory
@@ -1013,6 +1027,7 @@ class WindowRun {
   bool has_output_ = false;
   double last_output_t_ = 0.0;
   int few_features_frames_ = 0;
+  bool feature_check_armed_ = true;
   int resets_ = 0;
 
   std::vector<OutputRecord> records_;
@@ -1021,6 +1036,8 @@ class WindowRun {
   long keyframes_total_ = 0, landmarks_total_ = 0, landmarks_rejected_ = 0;
   long slot_factors_total_ = 0, slot_corner_features_total_ = 0;
   long solves_ = 0, iterations_total_ = 0;
+  long features_total_ = 0;
+  double parallax_total_ = 0.0;
   std::set<int> slots_seen_;
 };
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <iostream>
@@ -112,6 +113,124 @@ TEST(SlidingWindow, NoiseFreeRunIsAccurate) {
   EXPECT_LT(result.ate_rmse, 0.03);
 }
 
+// Seed 1, default simulator noise, simulated slot detections. Measured on this machine
+// (frontend.ransac_threshold_px 3, K = 10, N = 110): lot2/left_90deg VINS 0.044 m, VIPS 0.022 m.
+// The bounds are regression guards with headroom, not targets.
+TEST(SlidingWindow, NoisyRunVipsAndVins) {
+  const auto& sim = simulation("lot2", "left_90deg");
+  const Result vins = runMethod(method("vins"), sim.dataset);
+  const Result vips = runMethod(method("vips"), sim.dataset);
+  ASSERT_FALSE(vins.output.failed) << vins.output.failure_reason;
+  ASSERT_FALSE(vips.output.failed) << vips.output.failure_reason;
+  std::cout << "lot2/left_90deg seed 1: VINS " << vins.ate_rmse << " m, VIPS " << vips.ate_rmse
+            << " m over " << vips.length << " m\n";
+  EXPECT_LT(vins.ate_rmse, 0.08);
+  EXPECT_LT(vips.ate_rmse, 0.05);
+  EXPECT_EQ(vins.output.stats.at("slot_factors"), 0.0);
+  EXPECT_GT(vips.output.stats.at("slot_factors"), 100.0);
+  EXPECT_GT(vips.output.stats.at("slot_corner_features"), 0.0);
+  // Every camera frame has a pose, in time order, and a timing row.
+  ASSERT_EQ(vips.output.trajectory.size(), sim.dataset.camera_frame_times.size());
+  EXPECT_EQ(vips.output.frame_timings.size(), sim.dataset.camera_frame_times.size());
+  for (std::size_t i = 1; i < vips.output.trajectory.size(); ++i)
+    ASSERT_GT(vips.output.trajectory[i].t, vips.output.trajectory[i - 1].t);
+}
+
+TEST(SlidingWindow, AblationSwitchesReachTheBackEndAndFrontEnd) {
+  const auto& sim = simulation("lot1", "right_90deg");
+  const Result front = runMethod(method("vips_front"), sim.dataset);
+  const Result back = runMethod(method("vips_back"), sim.dataset);
+  ASSERT_FALSE(front.output.failed || back.output.failed);
+  EXPECT_EQ(front.output.stats.at("slot_factors"), 0.0);
+  EXPECT_GT(front.output.stats.at("slot_corner_features"), 0.0);
+  EXPECT_GT(back.output.stats.at("slot_factors"), 0.0);
+  EXPECT_EQ(back.output.stats.at("slot_corner_features"), 0.0);
+}
+
+TEST(SlidingWindow, RunsAreDeterministic) {
+  const auto& sim = simulation("lot1", "straight_0deg");
+  const Result first = runMethod(method("vips"), sim.dataset);
+  const Result second = runMethod(method("vips"), sim.dataset);
+  ASSERT_EQ(first.output.trajectory.size(), second.output.trajectory.size());
+  for (std::size_t i = 0; i < first.output.trajectory.size(); ++i) {
+    ASSERT_EQ(first.output.trajectory[i].p, second.output.trajectory[i].p) << "frame " << i;
+    ASSERT_EQ(first.output.trajectory[i].q.coeffs(), second.output.trajectory[i].q.coeffs());
+  }
+}
+
+// The batch reference: the same factors over all keyframes, no marginalization, solved once.
+TEST(SlidingWindow, BatchModeIsAReference) {
+  const auto& sim = simulation("lot1", "straight_0deg");
+  YAML::Node batch_config = method("vins");
+  batch_config["backend"]["mode"] = "batch";
+  const Result window = runMethod(method("vins"), sim.dataset);
+  const Result batch = runMethod(batch_config, sim.dataset);
+  ASSERT_FALSE(window.output.failed || batch.output.failed);
+  std::cout << "lot1/straight_0deg VINS window " << window.ate_rmse << " m, batch "
+            << batch.ate_rmse << " m\n";
+  EXPECT_GT(batch.output.stats.at("batch_factors"), 100.0);
+  EXPECT_EQ(batch.output.trajectory.size(), window.output.trajectory.size());
+  EXPECT_LE(batch.ate_rmse, 1.1 * window.ate_rmse);
+  // The batch solution moved the poses (it is not the online estimate).
+  double moved = 0.0;
+  for (std::size_t i = 0; i < batch.output.trajectory.size(); ++i)
+    moved = std::max(moved, (batch.output.trajectory[i].p - window.output.trajectory[i].p).norm());
+  EXPECT_GT(moved, 1e-4);
+}
+
+// Three seconds without any feature: the failure detection resets the window, the
+// trajectory continues from the last good state (IMU + WSS carry it), nothing throws.
+TEST(SlidingWindow, FeatureLossResetsAndKeepsTheTrajectoryContinuous) {
+  datasets::Dataset dataset = simulation("lot1", "left_90deg").dataset;
+  const double gap_start = 25.0, gap_end = 28.0;
+  dataset.features.erase(std::remove_if(dataset.features.begin(), dataset.features.end(),
+                                        [&](const datasets::FeatureObservation& f) {
+                                          return f.t >= gap_start && f.t < gap_end;
+                                        }),
+                         dataset.features.end());
+  YAML::Node config = method("vins");
+  config["failure"]["min_tracked_features"] = 5;
+  config["failure"]["min_tracked_frames"] = 10;
+  const Result result = runMethod(config, dataset);
+  ASSERT_FALSE(result.output.failed) << result.output.failure_reason;
+  EXPECT_GE(result.output.resets, 1);
+  bool reset_logged = false;
+  for (const auto& event : result.output.events)
+    if (event.kind == "reset" && event.t >= gap_start && event.t <= gap_end) reset_logged = true;
+  EXPECT_TRUE(reset_logged);
+  EXPECT_EQ(result.output.trajectory.size(), dataset.camera_frame_times.size());
+  // Continuity: no jump between consecutive poses beyond what the car can do in 50 ms.
+  for (std::size_t i = 1; i < result.output.trajectory.size(); ++i)
+    ASSERT_LT((result.output.trajectory[i].p - result.output.trajectory[i - 1].p).norm(), 0.5)
+        << "at t = " << result.output.trajectory[i].t;
+  EXPECT_LT(result.ate_rmse, 0.2);
+}
+
+TEST(SlidingWindow, TooManyFailuresEndAsAFailedRunNotACrash) {
+  const auto& sim = simulation("lot1", "straight_0deg");
+  YAML::Node config = method("vins");
+  config["failure"]["max_position_jump_m"] = 1e-9;  // every solve "jumps"
+  config["failure"]["max_resets"] = 2;
+  const Result result = runMethod(config, sim.dataset);
+  EXPECT_TRUE(result.output.failed);
+  EXPECT_NE(result.output.failure_reason.find("lost track"), std::string::npos)
+      << result.output.failure_reason;
+  EXPECT_EQ(result.output.resets, 3);
+}
+
+TEST(SlidingWindow, DatasetWithoutWheelDataIsAClearErrorForWssMethods) {
+  datasets::Dataset dataset = simulation("lot1", "straight_0deg").dataset;
+  dataset.wheel.clear();
+  try {
+    makeEstimator(method("vins"), "vins")->run(dataset);
+    FAIL() << "accepted a dataset without wheel data";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("wheel"), std::string::npos) << error.what();
+  }
+  // VISSLAM does not use the wheel.
+  EXPECT_FALSE(makeEstimator(method("visslam"), "visslam")->run(dataset).failed);
+}
+
 }  // namespace
 }  // namespace vipsodom::odometry
 
@@ -142,11 +261,14 @@ TEST(SlidingWindow, DISABLED_BenchmarkTable) {
         std::cout << lot << "/" << maneuver << "/s" << seed;
         for (const auto& m : methods) {
           YAML::Node config = YAML::LoadFile(methodPath(m.substr(0, m.find('@'))));
-          if (m.find('@') != std::string::npos) {  // vips@backend.mode=batch
-            const std::string assignment = m.substr(m.find('@') + 1);
-            const std::string key = assignment.substr(0, assignment.find('='));
-            const std::string value = assignment.substr(assignment.find('=') + 1);
-            config[key.substr(0, key.find('.'))][key.substr(key.find('.') + 1)] = YAML::Load(value);
+          if (m.find('@') != std::string::npos) {  // vips@backend.mode=batch,frontend.x=1
+            std::istringstream assignments(m.substr(m.find('@') + 1));
+            for (std::string assignment; std::getline(assignments, assignment, ',');) {
+              const std::string key = assignment.substr(0, assignment.find('='));
+              const std::string value = assignment.substr(assignment.find('=') + 1);
+              config[key.substr(0, key.find('.'))][key.substr(key.find('.') + 1)] =
+                  YAML::Load(value);
+            }
           }
           const auto start = std::chrono::steady_clock::now();
           const Result result = runMethod(config, sim.dataset);

@@ -6,6 +6,10 @@ frontend:
   mode: measurements        # pre-tracked features (simulator, features.csv); images: KLT
   max_features: 110         # N of the paper's sensitivity study (50, 110, 200)
   min_distance_px: 30
+  # F-RANSAC threshold in pixel-equivalents: 3 sigma of the epipolar distance of tracks with
+  # 0.7 px noise per coordinate (the simulator's figure). VINS's 1 px rejects ~30 % of such
+  # inlier tracks per frame, and a rejected track is gone for good.
+  ransac_threshold_px: 3.0
   ps_features: false        # ablation: no slot corners in the front end
   keyframe_parallax_px: 10
   keyframe_min_tracked: 20

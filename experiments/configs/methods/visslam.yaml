@@ -7,6 +7,10 @@ frontend:
   mode: measurements
   max_features: 110
   min_distance_px: 30
+  # F-RANSAC threshold in pixel-equivalents: 3 sigma of the epipolar distance of tracks with
+  # 0.7 px noise per coordinate (the simulator's figure). VINS's 1 px rejects ~30 % of such
+  # inlier tracks per frame, and a rejected track is gone for good.
+  ransac_threshold_px: 3.0
   ps_features: false
   keyframe_parallax_px: 10
   keyframe_min_tracked: 20

@@ -57,6 +57,10 @@ target_include_directories(vipsodom PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generate
 target_link_libraries(vipsodom PRIVATE vipsodom::experiments Boost::program_options)
 target_compile_options(vipsodom PRIVATE ${VIPSODOM_WARNINGS})
 install(TARGETS vipsodom RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+# Method/sweep/simulator configs and the paper's tables, found by an installed vipsodom in
+# <prefix>/share/vipsodom/ (see experiments/src/method_config.cpp, paper_tables.cpp).
+install(DIRECTORY experiments/configs/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vipsodom/configs)
+install(DIRECTORY experiments/paper/ DESTINATION ${CMAKE_INSTALL_DATADIR}/vipsodom/paper)
 
 if(VIPSODOM_BUILD_TESTS)
   enable_testing()

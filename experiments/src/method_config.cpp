@@ -1,4 +1,5 @@
 #include "vipsodom/experiments/method_config.h"
+#include "vipsodom/experiments/shipped_files.h"
 
 #include <algorithm>
 #include <cctype>
@@ -42,28 +43,9 @@ bool endsWith(const std::string& text, const std::string& suffix) {
 }  // namespace
 
 fs::path findConfigDirectory(const std::string& explicit_directory) {
-  std::vector<fs::path> candidates;
-  if (!explicit_directory.empty()) {
-    candidates.push_back(explicit_directory);
-  } else {
-    if (const char* env = std::getenv("VIPSODOM_CONFIG_DIR")) candidates.push_back(env);
-    std::error_code ec;
-    const fs::path executable = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-      const fs::path bin = executable.parent_path();
-      candidates.push_back(bin / ".." / "experiments" / "configs");
-      candidates.push_back(bin / ".." / ".." / "experiments" / "configs");
-      candidates.push_back(bin / ".." / "share" / "vipsodom" / "configs");
-    }
-    candidates.push_back(fs::current_path() / "experiments" / "configs");
-  }
-  std::string tried;
-  for (const fs::path& candidate : candidates) {
-    if (fs::is_directory(candidate / "methods")) return fs::weakly_canonical(candidate);
-    tried += "\n  " + candidate.string();
-  }
-  throw std::runtime_error("method configs (a directory with methods/) not found; tried:" + tried +
-                           "\n(set VIPSODOM_CONFIG_DIR or give the method as a path)");
+  return findShippedDirectory("configs", "methods", "VIPSODOM_CONFIG_DIR", explicit_directory,
+                              "method configs (a directory with methods/)",
+                              "(set VIPSODOM_CONFIG_DIR or give the method as a path)");
 }
 
 bool looksLikeConfigPath(const std::string& text) {

@@ -1,4 +1,5 @@
 #include "vipsodom/experiments/paper_tables.h"
+#include "vipsodom/experiments/shipped_files.h"
 
 #include <unistd.h>
 
@@ -160,28 +161,9 @@ std::map<std::string, PaperTable> loadPaperTables(const fs::path& directory) {
 }
 
 fs::path findPaperTablesDirectory(const std::string& explicit_directory) {
-  std::vector<fs::path> candidates;
-  if (!explicit_directory.empty()) {
-    candidates.push_back(explicit_directory);
-  } else {
-    if (const char* env = std::getenv("VIPSODOM_PAPER_DIR")) candidates.push_back(env);
-    std::error_code ec;
-    const fs::path executable = fs::read_symlink("/proc/self/exe", ec);
-    if (!ec) {
-      const fs::path bin = executable.parent_path();
-      candidates.push_back(bin / ".." / "experiments" / "paper");
-      candidates.push_back(bin / ".." / ".." / "experiments" / "paper");
-      candidates.push_back(bin / ".." / "share" / "vipsodom" / "paper");
-    }
-    candidates.push_back(fs::current_path() / "experiments" / "paper");
-  }
-  std::string tried;
-  for (const fs::path& candidate : candidates) {
-    if (fs::exists(candidate / "table_main.csv")) return fs::weakly_canonical(candidate);
-    tried += "\n  " + candidate.string();
-  }
-  throw std::runtime_error("paper tables (table_main.csv) not found; tried:" + tried +
-                           "\n(use --paper-dir or set VIPSODOM_PAPER_DIR)");
+  return findShippedDirectory("paper", "table_main.csv", "VIPSODOM_PAPER_DIR", explicit_directory,
+                              "paper tables (table_main.csv)",
+                              "(use --paper-dir or set VIPSODOM_PAPER_DIR)");
 }
 
 std::string paperRowLabel(const std::string& lot, const std::string& trajectory) {

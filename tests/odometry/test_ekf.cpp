@@ -1,6 +1,8 @@
 // The error-state EKF baseline (odometry/ekf_estimator.h) on the simulator.
 #include <gtest/gtest.h>
+
 #include <yaml-cpp/yaml.h>
+#include "common/sim_fixtures.h"
 
 #include <cmath>
 #include <cstdio>
@@ -22,15 +24,7 @@ using datasets::Simulation;
 
 const Simulation& ekfSim(const std::string& lot, const std::string& maneuver, std::uint64_t seed,
                          bool noise_free) {
-  static std::map<std::tuple<std::string, std::string, std::uint64_t, bool>, Simulation> cache;
-  const auto key = std::make_tuple(lot, maneuver, seed, noise_free);
-  auto it = cache.find(key);
-  if (it == cache.end()) {
-    datasets::SimConfig config;
-    config.noise_free = noise_free;
-    it = cache.emplace(key, datasets::simulate(lot, maneuver, seed, config)).first;
-  }
-  return it->second;
+  return testing::cachedSimulation(lot, maneuver, seed, noise_free);
 }
 
 struct EkfRun {

@@ -1,7 +1,9 @@
 // The sliding-window estimator on simulated parking-lot runs: configuration errors, accuracy
 // of VIPS and VINS, the batch reference, failure handling, and the ablation switches.
 #include <gtest/gtest.h>
+
 #include <yaml-cpp/yaml.h>
+#include "common/sim_fixtures.h"
 
 #include <algorithm>
 #include <chrono>
@@ -26,19 +28,9 @@ std::string methodPath(const std::string& name) {
 
 YAML::Node method(const std::string& name) { return YAML::LoadFile(methodPath(name)); }
 
-// The simulations are cached: several tests use the same runs.
 const datasets::Simulation& simulation(const std::string& lot, const std::string& maneuver,
                                        std::uint64_t seed = 1, bool noise_free = false) {
-  static std::map<std::string, datasets::Simulation> cache;
-  const std::string key =
-      lot + "/" + maneuver + "/" + std::to_string(seed) + (noise_free ? "/clean" : "");
-  auto it = cache.find(key);
-  if (it == cache.end()) {
-    datasets::SimConfig config;
-    config.noise_free = noise_free;
-    it = cache.emplace(key, datasets::simulate(lot, maneuver, seed, config)).first;
-  }
-  return it->second;
+  return testing::cachedSimulation(lot, maneuver, seed, noise_free);
 }
 
 struct Result {
@@ -238,8 +230,8 @@ namespace vipsodom::odometry {
 namespace {
 
 // Accuracy table over the benchmark (not part of the suite: ~1 min per method on 2 cores):
-//   VIPSODOM_METHODS="vins vips" VIPSODOM_SEEDS="1" VIPSODOM_LOTS="lot1 lot2" \
-//   build/tests/test_odometry --gtest_also_run_disabled_tests --gtest_filter='*BenchmarkTable*'
+//   VIPSODOM_METHODS="vins vips" VIPSODOM_SEEDS="1" VIPSODOM_LOTS="lot1 lot2"
+//     build/tests/test_odometry --gtest_also_run_disabled_tests --gtest_filter='*BenchmarkTable*'
 TEST(SlidingWindow, DISABLED_BenchmarkTable) {
   auto words = [](const char* env, const std::string& fallback) {
     std::vector<std::string> out;

@@ -66,4 +66,26 @@ class SimRandom {
   double spare_ = 0.0;
 };
 
+// Value noise anchored in the world, the concrete texture of the simulated floor (shared by
+// the direct BEV renderer and the ray-cast surround views so that both see the same floor):
+// a hash per lattice cell of size `cell` (metres), bilinear between cells, in [0, 1].
+inline double latticeHash(long long ix, long long iy, unsigned salt) {
+  unsigned long long h = static_cast<unsigned long long>(ix) * 0x9E3779B97F4A7C15ull ^
+                         static_cast<unsigned long long>(iy) * 0xC2B2AE3D27D4EB4Full ^ salt;
+  h ^= h >> 29;
+  h *= 0xBF58476D1CE4E5B9ull;
+  h ^= h >> 32;
+  return static_cast<double>(h & 0xFFFFFF) / static_cast<double>(0xFFFFFF);
+}
+
+inline double valueNoise(double x, double y, double cell, unsigned salt) {
+  const double fx = x / cell, fy = y / cell;
+  const long long ix = static_cast<long long>(std::floor(fx));
+  const long long iy = static_cast<long long>(std::floor(fy));
+  const double tx = fx - ix, ty = fy - iy;
+  const double a = latticeHash(ix, iy, salt), b = latticeHash(ix + 1, iy, salt);
+  const double c = latticeHash(ix, iy + 1, salt), d = latticeHash(ix + 1, iy + 1, salt);
+  return (a * (1 - tx) + b * tx) * (1 - ty) + (c * (1 - tx) + d * tx) * ty;
+}
+
 }  // namespace vipsodom::datasets

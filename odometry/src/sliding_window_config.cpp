@@ -156,8 +156,8 @@ SlidingWindowConfig SlidingWindowConfig::fromYaml(const YAML::Node& node,
                                                   const std::string& context) {
   if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map at the top level");
   checkAllowedKeys(node, context,
-                   {"method", "estimator", "frontend", "backend", "factors", "landmarks", "slots",
-                    "init", "failure", "wheel"});
+                   {"method", "description", "estimator", "frontend", "backend", "factors",
+                    "landmarks", "slots", "init", "failure", "wheel"});
   SlidingWindowConfig config;
   readString(node, "method", context, &config.method, {});
   config.frontend =

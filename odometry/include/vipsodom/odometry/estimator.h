@@ -24,8 +24,8 @@ namespace vipsodom::odometry {
 
 // Something the run log should show: initialization, a failure and its reset, a warning.
 struct RunEvent {
-  double t = 0.0;     // data time (s)
-  std::string kind;   // "init", "failure", "reset", "warning", "lost"
+  double t = 0.0;    // data time (s)
+  std::string kind;  // "init", "failure", "reset", "warning", "lost"
   std::string message;
 };
 
@@ -36,8 +36,8 @@ struct FrameTiming {
 };
 
 struct RunOutput {
-  std::string estimator;             // "sliding_window" | "ekf"
-  datasets::Trajectory trajectory;   // T_w_b for every processed camera frame (time order)
+  std::string estimator;                 // "sliding_window" | "ekf"
+  datasets::Trajectory trajectory;       // T_w_b for every processed camera frame (time order)
   std::vector<std::string> stage_names;  // e.g. "frontend", "slots", "optimization", ...
   std::vector<FrameTiming> frame_timings;
   std::vector<RunEvent> events;

@@ -16,15 +16,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<std::string> splitCsvLine(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream stream(line);
-  std::string field;
-  while (std::getline(stream, field, ',')) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
 // Non-empty lines with their 1-based numbers; '\r' stripped so Windows line ends read too.
 std::vector<std::pair<int, std::string>> readLines(const fs::path& file) {
   std::ifstream in(file);
@@ -158,6 +149,15 @@ std::map<std::string, PaperTable> loadPaperTables(const fs::path& directory) {
     }
   }
   return tables;
+}
+
+std::vector<std::string> splitCsvLine(const std::string& line) {
+  std::vector<std::string> fields;
+  std::stringstream stream(line);
+  std::string field;
+  while (std::getline(stream, field, ',')) fields.push_back(field);
+  if (!line.empty() && line.back() == ',') fields.emplace_back();
+  return fields;
 }
 
 fs::path findPaperTablesDirectory(const std::string& explicit_directory) {

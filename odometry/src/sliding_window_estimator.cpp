@@ -354,7 +354,7 @@ class WindowRun {
     Pose3 predicted_pose;
     SpeedBias predicted_speed_bias;
     if (window_.empty()) {
-      startWindow(frame, t);
+      startWindow(frame);
       predicted_pose = values_.at<Pose3>(X(frame.id));
       predicted_speed_bias = values_.at<SpeedBias>(V(frame.id));
     } else {
@@ -439,7 +439,7 @@ class WindowRun {
     output_.frame_timings.push_back(std::move(timing));
   }
 
-  void startWindow(WindowFrame& frame, double t) {
+  void startWindow(WindowFrame& frame) {
     Pose3 pose;
     SpeedBias speed_bias;
     double position_sigma = 1e-3, rotation_sigma = 1e-3;
@@ -459,7 +459,6 @@ class WindowRun {
       rotation_sigma = std::max(1e-3, init_.tilt_sigma);
       velocity_sigma = std::max(0.01, init_.velocity_sigma);
       gyro_bias_sigma = std::max(1e-3, 3.0 * init_.gyro_bias_sigma);
-      (void)t;
     }
     values_.insert(X(frame.id), pose);
     values_.insert(V(frame.id), speed_bias);
@@ -724,7 +723,7 @@ class WindowRun {
     WindowFrame frame;
     frame.id = next_frame_id_++;
     frame.t = t;
-    startWindow(frame, t);
+    startWindow(frame);
     window_.push_back(std::move(frame));
     recordOutput(window_.back());
   }

@@ -2,6 +2,8 @@
 // by GNU parallel, and the tiny smoke sweep (smoke.yaml) down to the table it produces.
 #include <gtest/gtest.h>
 
+#include "vipsodom/experiments/paper_tables.h"
+
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -128,15 +130,6 @@ TEST(SweepCli, EmittedJobsRunUnderGnuParallel) {
   EXPECT_NE(readAll(log).find("wrote 0 commands"), std::string::npos);
 }
 
-std::vector<std::string> splitCsv(const std::string& line) {
-  std::vector<std::string> fields;
-  std::stringstream stream(line);
-  std::string field;
-  while (std::getline(stream, field, ',')) fields.push_back(field);
-  if (!line.empty() && line.back() == ',') fields.emplace_back();
-  return fields;
-}
-
 std::string fixed4(double value) {
   char buffer[32];
   std::snprintf(buffer, sizeof(buffer), "%.4f", value);
@@ -179,7 +172,7 @@ TEST(SweepCli, SmokeSweepEndToEndProducesItsTable) {
   std::istringstream lines(readAll(table));
   std::string line;
   std::vector<std::vector<std::string>> rows;
-  while (std::getline(lines, line)) rows.push_back(splitCsv(line));
+  while (std::getline(lines, line)) rows.push_back(splitCsvLine(line));
   // Header, two trajectory rows, the short-distance mean and the overall mean.
   ASSERT_EQ(rows.size(), 5u) << readAll(table);
   ASSERT_EQ(rows[0].size(), 2 + used.size()) << readAll(table);

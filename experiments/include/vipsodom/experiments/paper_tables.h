@@ -47,6 +47,9 @@ std::map<std::string, PaperTable> loadPaperTables(const std::filesystem::path& d
 // experiments/paper relative to the running executable (build tree: <exe>/../experiments/
 // paper; install: <prefix>/share/vipsodom/paper) or to the working directory. Throws listing
 // the places tried.
+// Fields of one CSV line split at commas (no quoting; a trailing comma gives an empty field).
+std::vector<std::string> splitCsvLine(const std::string& line);
+
 std::filesystem::path findPaperTablesDirectory(const std::string& explicit_directory = "");
 
 // The paper's row label of a run: ("lot1", "straight_0deg") -> "straight 0deg (#1)".

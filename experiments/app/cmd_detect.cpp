@@ -10,6 +10,7 @@
 #include <iostream>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "cli_command.h"
@@ -17,6 +18,7 @@
 #include "vipsodom/perception/detection_metrics.h"
 #include "vipsodom/perception/ps2_labels.h"
 #include "vipsodom/perception/slot_detector.h"
+#include "vipsodom/perception/slot_detector_classical.h"
 
 namespace po = boost::program_options;
 namespace fs = std::filesystem;
@@ -33,6 +35,10 @@ std::string csvField(const std::string& text) {
   std::string out = "\"";
   for (char c : text) out += c == '"' ? std::string("\"\"") : std::string(1, c);
   return out + "\"";
+}
+
+void writeImage(const std::string& path, const cv::Mat& image) {
+  if (!cv::imwrite(path, image)) throw std::runtime_error("detect: cannot write '" + path + "'");
 }
 
 constexpr const char* kCsvHeader =
@@ -54,11 +60,38 @@ void writeSlotRow(std::ostream& out, const std::string& image, const SlotDetecti
       << perception::toString(s.occupancy) << "," << visible << "\n";
 }
 
+// Labelled marking points as blue circles of the matching tolerance, so misses and false
+// detections are visible at a glance.
+void drawTruth(cv::Mat& canvas, const perception::SlotGroundTruth& truth, double tolerance_px) {
+  for (const Eigen::Vector2d& p : truth.marking_points_px)
+    cv::circle(
+        canvas,
+        cv::Point(static_cast<int>(std::lround(p.x())), static_cast<int>(std::lround(p.y()))),
+        static_cast<int>(std::lround(tolerance_px)), cv::Scalar(255, 128, 0), 2, cv::LINE_AA);
+}
+
+// The classical detector's intermediate stages: paint mask (grey) and the marking-line
+// segments (yellow), for tuning its options on new imagery.
+cv::Mat drawMarkingStages(const perception::ClassicalSlotDetector& detector, const cv::Mat& image,
+                          double metres_per_pixel) {
+  const perception::MarkingImages stages =
+      perception::extractMarkingImages(image, metres_per_pixel, detector.options().lines);
+  cv::Mat canvas;
+  cv::cvtColor(stages.mask / 2, canvas, cv::COLOR_GRAY2BGR);
+  for (const auto& segment :
+       perception::extractMarkingLines(stages, metres_per_pixel, detector.options().lines)) {
+    cv::line(canvas, cv::Point2d(segment.p0.x(), segment.p0.y()),
+             cv::Point2d(segment.p1.x(), segment.p1.y()), cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
+  }
+  return canvas;
+}
+
 int runDetect(const std::vector<std::string>& args) {
   po::options_description options("detect options");
   std::vector<std::string> images;
   double extent_m = 11.32;
   std::string out_dir, labels_path, config_path;
+  bool debug = false;
   options.add_options()("image", po::value<std::vector<std::string>>(&images), "BEV image(s)")(
       "extent", po::value<double>(&extent_m)->default_value(11.32),
       "metres covered by the image width (PS2.0 images: 10)")(
@@ -66,12 +99,16 @@ int runDetect(const std::vector<std::string>& args) {
       "labels", po::value<std::string>(&labels_path),
       "PS2.0-style annotations.txt: print precision/recall")(
       "config", po::value<std::string>(&config_path),
-      "YAML file with a `detector:` section (default: classical detector)");
+      "YAML file with a `detector:` section (default: classical detector)")(
+      "debug", po::bool_switch(&debug),
+      "also write <image>_marking.png: paint mask and line segments (classical detector)");
   po::positional_options_description positional;
   positional.add("image", -1);
   po::variables_map vm;
-  if (!parseArguments("detect", "IMAGE... [--extent METRES] [--labels FILE] --out DIR", options,
-                      positional, args, vm))
+  if (!parseArguments(
+          "detect",
+          "IMAGE... [--extent METRES] [--labels FILE] [--config FILE] [--debug] --out DIR", options,
+          positional, args, vm))
     return 0;
   if (images.empty()) throw std::invalid_argument("detect: give at least one IMAGE");
   if (!(extent_m > 0.0)) throw std::invalid_argument("detect: --extent must be positive");
@@ -114,17 +151,22 @@ int runDetect(const std::vector<std::string>& args) {
     const std::string name = fs::path(path).filename().string();
     for (const MarkingPoint& p : result.marking_points) writePointRow(csv, name, p);
     for (const SlotDetection& s : result.slots) writeSlotRow(csv, name, s);
-    const fs::path png = fs::path(out_dir) / (fs::path(path).stem().string() + "_detections.png");
-    if (!cv::imwrite(png.string(), perception::drawSlotDetections(image, result)))
-      throw std::runtime_error("detect: cannot write '" + png.string() + "'");
+    const auto truth = truth_by_name.find(name);
+    cv::Mat annotated = perception::drawSlotDetections(image, result);
+    if (truth != truth_by_name.end())
+      drawTruth(annotated, truth->second, perception::pointTolerancePx(image.cols));
+    const std::string stem = (fs::path(out_dir) / fs::path(path).stem()).string();
+    writeImage(stem + "_detections.png", annotated);
+    const auto* classical = dynamic_cast<const perception::ClassicalSlotDetector*>(detector.get());
+    if (debug && classical)
+      writeImage(stem + "_marking.png", drawMarkingStages(*classical, image, metres_per_pixel));
     std::cout << name << ": " << result.marking_points.size() << " marking points, "
               << result.slots.size() << " slots\n";
     if (!labels_path.empty()) {
-      const auto it = truth_by_name.find(name);
-      if (it == truth_by_name.end())
+      if (truth == truth_by_name.end())
         ++unlabelled;
       else
-        metrics.add(result, it->second, perception::pointTolerancePx(image.cols));
+        metrics.add(result, truth->second, perception::pointTolerancePx(image.cols));
     }
   }
   experiments::writeFileAtomically(fs::path(out_dir) / "detections.csv", csv.str());

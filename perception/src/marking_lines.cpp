@@ -4,6 +4,7 @@
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
+#include <vector>
 
 #include "slot_detector_yaml_util.h"
 
@@ -23,7 +24,8 @@ MarkingLineOptions MarkingLineOptions::fromYaml(const YAML::Node& node,
                               {"merge_angle_deg", &o.merge_angle_deg},
                               {"merge_offset_m", &o.merge_offset_m},
                               {"merge_gap_m", &o.merge_gap_m},
-                              {"min_coverage", &o.min_coverage}});
+                              {"min_coverage", &o.min_coverage},
+                              {"min_flank_balance", &o.min_flank_balance}});
   return o;
 }
 
@@ -111,12 +113,24 @@ std::vector<WorkingSegment> mergeCollinear(std::vector<WorkingSegment> segments,
   return segments;
 }
 
-// Least-squares centre line of the stroke pixels around a segment, weighted by contrast;
-// gives sub-pixel centre lines and fixes the offset bias of the discrete skeleton.
+// Centre line, width and contrast of the stroke around a segment, from its cross-sections:
+// per 1 px step along the segment, the contrast-weighted centre and the paint width across
+// it. Cross-sections much wider than the median are where another line crosses or joins
+// (a T or L junction, a box corner) and are left out, so a short stub next to a junction
+// gets its own width and direction instead of the crossing line's. The centre line is the
+// weighted least-squares line through the remaining centres (sub-pixel, and free of the
+// offset bias of the discrete skeleton).
 bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegment& seg) {
   const Eigen::Vector2d dir = seg.direction();
   const Eigen::Vector2d normal(-dir.y(), dir.x());
   const double len = seg.length();
+  if (len < 1.0) return false;
+  const int bins = static_cast<int>(std::floor(len)) + 1;
+  struct Section {
+    double weight = 0, weighted_offset = 0, contrast = 0;
+    int count = 0;
+  };
+  std::vector<Section> sections(bins);
   const int x0 =
       std::max(0, static_cast<int>(std::floor(std::min(seg.p0.x(), seg.p1.x()) - band_px)));
   const int x1 = std::min(images.mask.cols - 1,
@@ -125,8 +139,6 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
       std::max(0, static_cast<int>(std::floor(std::min(seg.p0.y(), seg.p1.y()) - band_px)));
   const int y1 = std::min(images.mask.rows - 1,
                           static_cast<int>(std::ceil(std::max(seg.p0.y(), seg.p1.y()) + band_px)));
-  double sw = 0, st = 0, sn = 0, stt = 0, stn = 0, contrast = 0;
-  int count = 0;
   for (int y = y0; y <= y1; ++y) {
     const uchar* m = images.mask.ptr<uchar>(y);
     const float* r = images.relative.ptr<float>(y);
@@ -135,17 +147,40 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
       const Eigen::Vector2d d = Eigen::Vector2d(x, y) - seg.p0;
       const double t = d.dot(dir), n = d.dot(normal);
       if (t < 0 || t > len || std::abs(n) > band_px) continue;
+      Section& s = sections[std::min(bins - 1, static_cast<int>(t))];
       const double w = std::max(1e-3, static_cast<double>(r[x]));
-      sw += w;
-      st += w * t;
-      sn += w * n;
-      stt += w * t * t;
-      stn += w * t * n;
-      contrast += r[x];
-      ++count;
+      s.weight += w;
+      s.weighted_offset += w * n;
+      s.contrast += r[x];
+      ++s.count;
     }
   }
-  if (count < 3 || len < 1.0) return false;
+  // A pixel row at an oblique angle hits a 1 px bin about (|cos| + |sin|) times per unit
+  // width; the count per bin is the width up to that factor.
+  const double pixels_per_width = std::abs(dir.x()) + std::abs(dir.y());
+  std::vector<double> widths;
+  for (const Section& s : sections)
+    if (s.count > 0) widths.push_back(s.count / pixels_per_width);
+  if (widths.size() < 3) return false;
+  std::nth_element(widths.begin(), widths.begin() + widths.size() / 2, widths.end());
+  const double median_width = widths[widths.size() / 2];
+  double sw = 0, st = 0, sn = 0, stt = 0, stn = 0, contrast = 0, width_sum = 0;
+  int used = 0, pixels = 0;
+  for (int b = 0; b < bins; ++b) {
+    const Section& s = sections[b];
+    if (s.count == 0 || s.count / pixels_per_width > 1.5 * median_width + 1.0) continue;
+    const double t = b + 0.5, n = s.weighted_offset / s.weight, w = s.weight;
+    sw += w;
+    st += w * t;
+    sn += w * n;
+    stt += w * t * t;
+    stn += w * t * n;
+    contrast += s.contrast;
+    pixels += s.count;
+    width_sum += s.count / pixels_per_width;
+    ++used;
+  }
+  if (used < 3) return false;
   // n = a + b t, weighted least squares.
   const double var_t = stt / sw - (st / sw) * (st / sw);
   double b = 0.0;
@@ -155,8 +190,8 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
   const Eigen::Vector2d q1 = seg.p0 + len * dir + (a + b * len) * normal;
   seg.p0 = q0;
   seg.p1 = q1;
-  seg.width_px = count / len;
-  seg.relative_contrast = contrast / count;
+  seg.width_px = width_sum / used;
+  seg.relative_contrast = contrast / pixels;
   // Fraction of the centre line on paint: a real stroke is continuous, a line that Hough
   // assembled from texture (grass, gravel, bricks) is not.
   const Eigen::Vector2d new_dir = seg.direction();
@@ -174,6 +209,34 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
     on_paint += hit;
   }
   seg.coverage = samples > 0 ? static_cast<double>(on_paint) / samples : 0.0;
+
+  // Paint is a ridge: darker ground on both sides. The boundary between a bright and a
+  // dark area (a kerb, a shadow edge, grass against concrete) also passes the top-hat
+  // threshold on its bright side but has ground on one side only.
+  const double flank = 0.5 * seg.width_px + std::max(2.0, 0.5 * seg.width_px);
+  // Per cross-section (robust to the stretches where a crossing line or a neighbour is
+  // on one flank): a ridge when the smaller rise is at least a third of the larger one.
+  int ridge = 0, flank_samples = 0;
+  auto grey = [&](const Eigen::Vector2d& p, double& value) {
+    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+    if (x < 0 || y < 0 || x >= images.gray.cols || y >= images.gray.rows ||
+        !images.valid.at<uchar>(y, x))
+      return false;
+    value = images.gray.at<uchar>(y, x);
+    return true;
+  };
+  // The ends are left out: at a junction a flank lies on the crossing line.
+  const double end_skip = std::min(seg.width_px, 0.25 * seg.length());
+  for (double t = end_skip; t <= seg.length() - end_skip; t += 1.0) {
+    const Eigen::Vector2d c = seg.p0 + t * new_dir;
+    double vc, vl, vr;
+    if (!grey(c, vc) || !grey(c + flank * new_normal, vl) || !grey(c - flank * new_normal, vr))
+      continue;
+    ++flank_samples;
+    const double low = std::min(vc - vl, vc - vr), high = std::max(vc - vl, vc - vr);
+    if (high > 0 && low >= high / 3.0) ++ridge;
+  }
+  seg.flank_balance = flank_samples > 0 ? static_cast<double>(ridge) / flank_samples : 0.0;
   return true;
 }
 
@@ -268,8 +331,10 @@ std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
   const cv::Mat skeleton = thinBinaryMask(images.mask);
   std::vector<cv::Vec4i> raw;
   const double min_len = options.min_segment_length_m * px;
-  cv::HoughLinesP(skeleton, raw, 1.0, CV_PI / 180.0, std::max(8, static_cast<int>(min_len * 0.5)),
-                  min_len * 0.6, options.max_line_gap_m * px);
+  // Thresholds rounded, not truncated: a scale like 10 m / 600 px must not flip them.
+  cv::HoughLinesP(skeleton, raw, 1.0, CV_PI / 180.0,
+                  std::max(8, static_cast<int>(std::lround(min_len * 0.5))), min_len * 0.6,
+                  options.max_line_gap_m * px);
   std::vector<WorkingSegment> pieces;
   for (const cv::Vec4i& l : raw) {
     WorkingSegment s{Eigen::Vector2d(l[0], l[1]), Eigen::Vector2d(l[2], l[3]), 0.0};
@@ -291,6 +356,7 @@ std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
         seg.width_px > options.max_line_width_m * px)
       continue;
     if (seg.coverage < options.min_coverage) continue;
+    if (seg.flank_balance < options.min_flank_balance) continue;
     segments.push_back(seg);
   }
   return segments;

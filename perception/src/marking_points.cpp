@@ -18,6 +18,7 @@ MarkingPointOptions MarkingPointOptions::fromYaml(const YAML::Node& node,
                               {"full_long_branch_m", &o.full_long_branch_m},
                               {"full_short_branch_m", &o.full_short_branch_m},
                               {"full_contrast", &o.full_contrast},
+                              {"full_ridge_fraction", &o.full_ridge_fraction},
                               {"nms_radius_m", &o.nms_radius_m},
                               {"refine_window_m", &o.refine_window_m}});
   return o;
@@ -168,7 +169,13 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       const double c_contrast =
           clamp01(std::min(a.relative_contrast, b.relative_contrast) / options.full_contrast);
       const double c_angle = clamp01((sin_angle - min_sin) / (std::sin(M_PI / 4) - min_sin));
-      mp.confidence = std::sqrt(c_len) * std::sqrt(c_contrast) * std::sqrt(c_angle);
+      // Both lines must look like paint (ridges), not one-sided edges; see flank_balance.
+      const double c_ridge =
+          options.full_ridge_fraction > 0.0
+              ? clamp01(std::min(a.flank_balance, b.flank_balance) / options.full_ridge_fraction)
+              : 1.0;
+      mp.confidence =
+          std::sqrt(c_len) * std::sqrt(c_contrast) * std::sqrt(c_angle) * std::sqrt(c_ridge);
       candidates.push_back(mp);
     }
   }

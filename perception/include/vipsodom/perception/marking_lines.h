@@ -24,7 +24,7 @@ struct MarkingLineOptions {
   double min_line_width_m = 0.04;
   double max_line_width_m = 0.32;
   // Segment extraction on the stroke centre lines.
-  double min_segment_length_m = 0.30;
+  double min_segment_length_m = 0.25;
   double max_line_gap_m = 0.10;
   // Collinear pieces closer than these are merged into one segment.
   double merge_angle_deg = 6.0;
@@ -32,6 +32,10 @@ struct MarkingLineOptions {
   double merge_gap_m = 0.35;
   // Minimum fraction of a segment's centre line that lies on paint.
   double min_coverage = 0.85;
+  // Paint is brighter than the ground on both sides: this fraction of a segment's
+  // cross-sections must be ridges (both flanks darker, the smaller rise at least a third of
+  // the larger); a one-sided edge has none.
+  double min_flank_balance = 0.3;
 
   // Reads the keys present in `node`; unknown keys throw naming `context`.
   static MarkingLineOptions fromYaml(const YAML::Node& node, const std::string& context);
@@ -44,6 +48,7 @@ struct MarkingLineSegment {
   double width_px = 0.0;           // mean stroke width
   double relative_contrast = 0.0;  // mean (paint - ground) / ground
   double coverage = 0.0;           // fraction of the centre line on paint
+  double flank_balance = 0.0;      // fraction of cross-sections darker on both flanks
 
   double length() const { return (p1 - p0).norm(); }
   Eigen::Vector2d direction() const { return (p1 - p0).normalized(); }

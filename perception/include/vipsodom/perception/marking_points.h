@@ -24,6 +24,9 @@ struct MarkingPointOptions {
   double full_short_branch_m = 0.45;
   // Relative contrast that gives full confidence.
   double full_contrast = 0.35;
+  // Ridge fraction (MarkingLineSegment::flank_balance) of the weaker line that gives full
+  // confidence; 0 disables the factor.
+  double full_ridge_fraction = 1.0;
   // Junctions closer than this are one marking point (the most confident is kept).
   double nms_radius_m = 0.30;
   // Half size of the window used for the sub-pixel refit of the two lines.

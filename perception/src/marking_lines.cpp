@@ -20,6 +20,7 @@ MarkingLineOptions MarkingLineOptions::fromYaml(const YAML::Node& node,
                               {"min_line_width_m", &o.min_line_width_m},
                               {"max_line_width_m", &o.max_line_width_m},
                               {"min_segment_length_m", &o.min_segment_length_m},
+                              {"min_stub_length_m", &o.min_stub_length_m},
                               {"max_line_gap_m", &o.max_line_gap_m},
                               {"merge_angle_deg", &o.merge_angle_deg},
                               {"merge_offset_m", &o.merge_offset_m},
@@ -330,7 +331,10 @@ std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
   // slanted chords across every wide stroke.
   const cv::Mat skeleton = thinBinaryMask(images.mask);
   std::vector<cv::Vec4i> raw;
-  const double min_len = options.min_segment_length_m * px;
+  // Hough looks for pieces down to the stub length; those shorter than the segment length
+  // are kept as stubs (see MarkingLineSegment::is_stub).
+  const double min_len = std::min(options.min_segment_length_m, options.min_stub_length_m) * px;
+  const double min_full_len = options.min_segment_length_m * px;
   // Thresholds rounded, not truncated: a scale like 10 m / 600 px must not flip them.
   cv::HoughLinesP(skeleton, raw, 1.0, CV_PI / 180.0,
                   std::max(8, static_cast<int>(std::lround(min_len * 0.5))), min_len * 0.6,
@@ -357,6 +361,7 @@ std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
       continue;
     if (seg.coverage < options.min_coverage) continue;
     if (seg.flank_balance < options.min_flank_balance) continue;
+    seg.is_stub = seg.length() < min_full_len;
     segments.push_back(seg);
   }
   return segments;

@@ -19,6 +19,7 @@ MarkingPointOptions MarkingPointOptions::fromYaml(const YAML::Node& node,
                               {"full_short_branch_m", &o.full_short_branch_m},
                               {"full_contrast", &o.full_contrast},
                               {"full_ridge_fraction", &o.full_ridge_fraction},
+                              {"min_stub_partner_length_m", &o.min_stub_partner_length_m},
                               {"nms_radius_m", &o.nms_radius_m},
                               {"refine_window_m", &o.refine_window_m}});
   return o;
@@ -122,6 +123,12 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
     for (size_t j = i + 1; j < segments.size(); ++j) {
       const MarkingLineSegment& a = segments[i];
       const MarkingLineSegment& b = segments[j];
+      // A stub makes a junction only with a long line (texture gives many short pieces).
+      if (a.is_stub || b.is_stub) {
+        if (a.is_stub && b.is_stub) continue;
+        const MarkingLineSegment& partner = a.is_stub ? b : a;
+        if (partner.length() < options.min_stub_partner_length_m * px) continue;
+      }
       const Line la{a.p0, a.direction()}, lb{b.p0, b.direction()};
       const double sin_angle = std::abs(la.dir.x() * lb.dir.y() - la.dir.y() * lb.dir.x());
       if (sin_angle < min_sin) continue;

@@ -204,6 +204,39 @@ TEST(MarkingLines, RidgeTestKeepsPaintAndRejectsOneSidedEdges) {
   EXPECT_GE(linesNear(406, no_ridge_test), 1) << "the edge should pass without the ridge test";
 }
 
+// T marks with short stubs (the separators painted only 0.28 m into the slot): the stubs
+// thin to skeletons shorter than the minimum segment; with min_stub_length_m lowered they
+// are kept as stubs and pair with the long entrance line. Stubs never pair with each other.
+TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
+  Scene scene{groundImage(13), {}, {}};
+  const double px = 1.0 / kMpp;
+  const Eigen::Vector2d origin(90, 200), along(1, 0), into(0, 1);
+  paint(scene.image, origin - 0.6 * px * along, origin + 5.6 * px * along, 0.15);
+  for (int k = 0; k <= 2; ++k) {
+    const Eigen::Vector2d c = origin + k * 2.5 * px * along;
+    paint(scene.image, c, c + 0.28 * px * into, 0.15);
+    scene.truth.marking_points_px.push_back(c);
+  }
+  // Two short strokes crossing each other far from any long line: not a marking point.
+  paint(scene.image, {200, 450}, {200 + 0.3 * px, 450}, 0.15);
+  paint(scene.image, {200 + 0.15 * px, 450 - 0.15 * px}, {200 + 0.15 * px, 450 + 0.15 * px}, 0.15);
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  auto matched = [&](const ClassicalSlotDetectorOptions& options) {
+    DetectionMetrics metrics;
+    metrics.add(ClassicalSlotDetector(options).detect(blurred, kMpp), scene.truth,
+                pointTolerancePx(kSize));
+    return std::make_pair(metrics.matched_points, metrics.detected_points);
+  };
+  ClassicalSlotDetectorOptions defaults;
+  EXPECT_LT(matched(defaults).first, 3);
+  ClassicalSlotDetectorOptions with_stubs;
+  with_stubs.lines.min_stub_length_m = 0.1;
+  const auto [found, detected] = matched(with_stubs);
+  EXPECT_EQ(found, 3);
+  EXPECT_EQ(detected, 3) << "the crossing of two short strokes must not be a marking point";
+}
+
 TEST(ClassicalSlotDetector, PerpendicularRowCornersTypesAndOccupancy) {
   Scene scene{groundImage(3), {}, {}};
   drawRow(scene, {60, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 3);

@@ -25,6 +25,9 @@ struct MarkingLineOptions {
   double max_line_width_m = 0.32;
   // Segment extraction on the stroke centre lines.
   double min_segment_length_m = 0.25;
+  // Shorter pieces down to this length are kept as stubs: the short arm of a T or L mark,
+  // which thins to a short skeleton. Junction detection pairs a stub only with a long line.
+  double min_stub_length_m = 0.25;
   double max_line_gap_m = 0.10;
   // Collinear pieces closer than these are merged into one segment.
   double merge_angle_deg = 6.0;
@@ -49,6 +52,7 @@ struct MarkingLineSegment {
   double relative_contrast = 0.0;  // mean (paint - ground) / ground
   double coverage = 0.0;           // fraction of the centre line on paint
   double flank_balance = 0.0;      // fraction of cross-sections darker on both flanks
+  bool is_stub = false;            // shorter than min_segment_length_m
 
   double length() const { return (p1 - p0).norm(); }
   Eigen::Vector2d direction() const { return (p1 - p0).normalized(); }

@@ -27,6 +27,8 @@ struct MarkingPointOptions {
   // Ridge fraction (MarkingLineSegment::flank_balance) of the weaker line that gives full
   // confidence; 0 disables the factor.
   double full_ridge_fraction = 1.0;
+  // A stub segment (MarkingLineSegment::is_stub) joins only a line at least this long.
+  double min_stub_partner_length_m = 1.0;
   // Junctions closer than this are one marking point (the most confident is kept).
   double nms_radius_m = 0.30;
   // Half size of the window used for the sub-pixel refit of the two lines.

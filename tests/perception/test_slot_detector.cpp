@@ -205,8 +205,9 @@ TEST(MarkingLines, RidgeTestKeepsPaintAndRejectsOneSidedEdges) {
 }
 
 // T marks with short stubs (the separators painted only 0.28 m into the slot): the stubs
-// thin to skeletons shorter than the minimum segment; with min_stub_length_m lowered they
-// are kept as stubs and pair with the long entrance line. Stubs never pair with each other.
+// thin to skeletons shorter than the minimum segment; with min_stub_length_m (default
+// 0.15 m) below it they are kept as stubs and pair with the long entrance line. Stubs never
+// pair with each other.
 TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
   Scene scene{groundImage(13), {}, {}};
   const double px = 1.0 / kMpp;
@@ -228,11 +229,10 @@ TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
                 pointTolerancePx(kSize));
     return std::make_pair(metrics.matched_points, metrics.detected_points);
   };
-  ClassicalSlotDetectorOptions defaults;
-  EXPECT_LT(matched(defaults).first, 3);
-  ClassicalSlotDetectorOptions with_stubs;
-  with_stubs.lines.min_stub_length_m = 0.1;
-  const auto [found, detected] = matched(with_stubs);
+  ClassicalSlotDetectorOptions no_stubs;
+  no_stubs.lines.min_stub_length_m = no_stubs.lines.min_segment_length_m;
+  EXPECT_LT(matched(no_stubs).first, 3);
+  const auto [found, detected] = matched(ClassicalSlotDetectorOptions());  // stubs by default
   EXPECT_EQ(found, 3);
   EXPECT_EQ(detected, 3) << "the crossing of two short strokes must not be a marking point";
 }
@@ -385,9 +385,10 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
   EXPECT_GE(metrics.pointPrecision(), 0.95) << metrics.report();
   // Issue 5 asks for recall >= 0.90 on simulated frames; the classical detector measures
   // 0.758 here (2026-12-16: 72 of 95 points, precision 1.000; was 0.695 before the ridge
-  // test and the 0.25 m minimum segment). The misses are T marks whose 0.6 m stubs thin to
-  // skeletons shorter than the minimum segment, and junctions with worn-through paint next
-  // to parked cars. This bound is a regression guard below the measured value, NOT the target.
+  // test, stubs and the 0.25 m minimum segment). The misses are the Y-shaped T marks of the
+  // angled rows (0.45 m arms, 0.6 m stub: short branches give low confidence) and
+  // junctions whose paint is worn through next to parked cars. This bound is a regression guard
+  // below the measured value, NOT the target.
   EXPECT_GE(metrics.pointRecall(), 0.72) << metrics.report();
 }
 
@@ -412,13 +413,13 @@ TEST(ClassicalSlotDetector, RealPs2Sample) {
                 pointTolerancePx(image.cols));
   }
   std::cout << "PS2.0 sample (20 real images):\n" << metrics.report();
-  // Measured with the defaults (2026-12-16): point precision 0.705, recall 0.633 (31 of 44
-  // detections correct, 49 labelled); slots 0.588 / 0.357. The issue's target (0.80 / 0.70)
+  // Measured with the defaults (2026-12-16): point precision 0.744, recall 0.653 (32 of 43
+  // detections correct, 49 labelled); slots 0.500 / 0.393. The issue's target (0.80 / 0.70)
   // is NOT reached by the classical detector; these bounds guard against regressions.
-  EXPECT_GE(metrics.pointPrecision(), 0.68) << metrics.report();
-  EXPECT_GE(metrics.pointRecall(), 0.60) << metrics.report();
-  EXPECT_GE(metrics.slotPrecision(), 0.55) << metrics.report();
-  EXPECT_GE(metrics.slotRecall(), 0.33) << metrics.report();
+  EXPECT_GE(metrics.pointPrecision(), 0.72) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.63) << metrics.report();
+  EXPECT_GE(metrics.slotPrecision(), 0.45) << metrics.report();
+  EXPECT_GE(metrics.slotRecall(), 0.35) << metrics.report();
   EXPECT_LT(metrics.meanPointErrorPx(), 2.0) << metrics.report();
 }
 

@@ -27,7 +27,7 @@ struct MarkingLineOptions {
   double min_segment_length_m = 0.25;
   // Shorter pieces down to this length are kept as stubs: the short arm of a T or L mark,
   // which thins to a short skeleton. Junction detection pairs a stub only with a long line.
-  double min_stub_length_m = 0.25;
+  double min_stub_length_m = 0.15;
   double max_line_gap_m = 0.10;
   // Collinear pieces closer than these are merged into one segment.
   double merge_angle_deg = 6.0;

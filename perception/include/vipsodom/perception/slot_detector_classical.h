@@ -54,7 +54,7 @@ struct SlotInferenceOptions {
   // unpaired_point_factor (texture junctions rarely form slot-shaped pairs).
   double pairing_min_point_confidence = 0.3;
   double paired_point_bonus = 0.3;
-  double unpaired_point_factor = 0.85;
+  double unpaired_point_factor = 0.7;
 
   static SlotInferenceOptions fromYaml(const YAML::Node& node, const std::string& context);
 };

@@ -555,7 +555,8 @@ Table buildTable(const ResultsScan& scan, const TableOptions& options,
   }
   if (paper_table) {
     table.notes.push_back("(paper): numbers published in the VIPS-Odom paper (" + spec.paper_table +
-                          " table); means the paper does not print are computed from its rows.");
+                          " table); means the paper does not print are computed from its rows; bold and "
+                          "underline rank our columns and the paper's columns separately.");
   }
   return table;
 }

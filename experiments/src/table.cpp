@@ -554,9 +554,10 @@ Table buildTable(const ResultsScan& scan, const TableOptions& options,
     table.notes.push_back("no runs in sweep '" + sweep + "' for: " + list);
   }
   if (paper_table) {
-    table.notes.push_back("(paper): numbers published in the VIPS-Odom paper (" + spec.paper_table +
-                          " table); means the paper does not print are computed from its rows; bold and "
-                          "underline rank our columns and the paper's columns separately.");
+    table.notes.push_back(
+        "(paper): numbers published in the VIPS-Odom paper (" + spec.paper_table +
+        " table); means the paper does not print are computed from its rows; bold and "
+        "underline rank our columns and the paper's columns separately.");
   }
   return table;
 }

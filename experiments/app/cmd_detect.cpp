@@ -71,15 +71,14 @@ void drawTruth(cv::Mat& canvas, const perception::SlotGroundTruth& truth, double
 }
 
 // The classical detector's intermediate stages: paint mask (grey) and the marking-line
-// segments (yellow), for tuning its options on new imagery.
+// segments (yellow), for tuning its options on new imagery. Recomputed (detect() does not
+// return them); only with --debug.
 cv::Mat drawMarkingStages(const perception::ClassicalSlotDetector& detector, const cv::Mat& image,
                           double metres_per_pixel) {
-  const perception::MarkingImages stages =
-      perception::extractMarkingImages(image, metres_per_pixel, detector.options().lines);
+  const perception::MarkingStages stages = detector.markingStages(image, metres_per_pixel);
   cv::Mat canvas;
-  cv::cvtColor(stages.mask / 2, canvas, cv::COLOR_GRAY2BGR);
-  for (const auto& segment :
-       perception::extractMarkingLines(stages, metres_per_pixel, detector.options().lines)) {
+  cv::cvtColor(stages.images.mask / 2, canvas, cv::COLOR_GRAY2BGR);
+  for (const auto& segment : stages.lines) {
     cv::line(canvas, cv::Point2d(segment.p0.x(), segment.p0.y()),
              cv::Point2d(segment.p1.x(), segment.p1.y()), cv::Scalar(0, 255, 255), 1, cv::LINE_AA);
   }

@@ -125,9 +125,8 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       const MarkingLineSegment& b = segments[j];
       // A stub makes a junction only with a long line (texture gives many short pieces).
       if (a.is_stub || b.is_stub) {
-        if (a.is_stub && b.is_stub) continue;
         const MarkingLineSegment& partner = a.is_stub ? b : a;
-        if (partner.length() < options.min_stub_partner_length_m * px) continue;
+        if (partner.is_stub || partner.length() < options.min_stub_partner_length_m * px) continue;
       }
       const Line la{a.p0, a.direction()}, lb{b.p0, b.direction()};
       const double sin_angle = std::abs(la.dir.x() * lb.dir.y() - la.dir.y() * lb.dir.x());

@@ -253,17 +253,23 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
 ClassicalSlotDetector::ClassicalSlotDetector(ClassicalSlotDetectorOptions options)
     : SlotDetector(options.confidence_threshold), options_(std::move(options)) {}
 
-std::vector<MarkingLineSegment> ClassicalSlotDetector::detectLines(const cv::Mat& bev_image,
-                                                                   double metres_per_pixel) const {
-  const MarkingImages images = extractMarkingImages(bev_image, metres_per_pixel, options_.lines);
-  return extractMarkingLines(images, metres_per_pixel, options_.lines);
+MarkingStages ClassicalSlotDetector::markingStages(const cv::Mat& bev_image,
+                                                   double metres_per_pixel) const {
+  // detect() checks these before detectCandidates(); this entry point is public too.
+  if (bev_image.empty()) throw std::invalid_argument("slot detector: empty image");
+  if (!(metres_per_pixel > 0.0))
+    throw std::invalid_argument("slot detector: metres_per_pixel must be positive");
+  MarkingStages stages;
+  stages.images = extractMarkingImages(bev_image, metres_per_pixel, options_.lines);
+  stages.lines = extractMarkingLines(stages.images, metres_per_pixel, options_.lines);
+  return stages;
 }
 
 SlotDetectionResult ClassicalSlotDetector::detectCandidates(const cv::Mat& bev_image,
                                                             double metres_per_pixel) const {
-  const MarkingImages images = extractMarkingImages(bev_image, metres_per_pixel, options_.lines);
-  const std::vector<MarkingLineSegment> lines =
-      extractMarkingLines(images, metres_per_pixel, options_.lines);
+  const MarkingStages stages = markingStages(bev_image, metres_per_pixel);
+  const MarkingImages& images = stages.images;
+  const std::vector<MarkingLineSegment>& lines = stages.lines;
   const SlotInferenceOptions& so = options_.slots;
   std::vector<MarkingPoint> points;
   for (const MarkingPoint& p : findMarkingPoints(lines, images, metres_per_pixel, options_.points))

@@ -206,8 +206,7 @@ TEST(MarkingLines, RidgeTestKeepsPaintAndRejectsOneSidedEdges) {
 
 // T marks with short stubs (the separators painted only 0.28 m into the slot): the stubs
 // thin to skeletons shorter than the minimum segment; with min_stub_length_m (default
-// 0.15 m) below it they are kept as stubs and pair with the long entrance line. Stubs never
-// pair with each other.
+// 0.15 m) below it they are kept as stubs and pair with the long entrance line.
 TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
   Scene scene{groundImage(13), {}, {}};
   const double px = 1.0 / kMpp;
@@ -218,9 +217,6 @@ TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
     paint(scene.image, c, c + 0.28 * px * into, 0.15);
     scene.truth.marking_points_px.push_back(c);
   }
-  // Two short strokes crossing each other far from any long line: not a marking point.
-  paint(scene.image, {200, 450}, {200 + 0.3 * px, 450}, 0.15);
-  paint(scene.image, {200 + 0.15 * px, 450 - 0.15 * px}, {200 + 0.15 * px, 450 + 0.15 * px}, 0.15);
   cv::Mat blurred;
   cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
   auto matched = [&](const ClassicalSlotDetectorOptions& options) {
@@ -234,7 +230,51 @@ TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
   EXPECT_LT(matched(no_stubs).first, 3);
   const auto [found, detected] = matched(ClassicalSlotDetectorOptions());  // stubs by default
   EXPECT_EQ(found, 3);
-  EXPECT_EQ(detected, 3) << "the crossing of two short strokes must not be a marking point";
+  EXPECT_EQ(detected, 3);
+}
+
+// The pairing rule itself, on given segments over a painted L: a stub makes a junction
+// only with a non-stub at least min_stub_partner_length_m long, never with another stub.
+TEST(MarkingPoints, StubsPairOnlyWithLongLines) {
+  cv::Mat image = groundImage(17);
+  const double px = 1.0 / kMpp;
+  const Eigen::Vector2d corner(200, 300);
+  paint(image, corner, corner + Eigen::Vector2d(1.5 * px, 0), 0.15);
+  paint(image, corner, corner + Eigen::Vector2d(0, 0.6 * px), 0.15);
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 0.8);
+  const ClassicalSlotDetectorOptions options;
+  const MarkingImages images = extractMarkingImages(image, kMpp, options.lines);
+  auto segment = [&](const Eigen::Vector2d& end, double length_m, bool stub) {
+    MarkingLineSegment s;
+    s.p0 = corner;
+    s.p1 = corner + length_m * px * (end - corner).normalized();
+    s.width_px = 0.15 * px;
+    s.relative_contrast = 1.0;
+    s.coverage = 1.0;
+    s.flank_balance = 1.0;
+    s.is_stub = stub;
+    return s;
+  };
+  const Eigen::Vector2d right = corner + Eigen::Vector2d(1, 0),
+                        down = corner + Eigen::Vector2d(0, 1);
+  auto pointsAtCorner = [&](const MarkingLineSegment& a, const MarkingLineSegment& b,
+                            double min_partner_m =
+                                MarkingPointOptions().min_stub_partner_length_m) {
+    MarkingPointOptions point_options = options.points;
+    point_options.min_stub_partner_length_m = min_partner_m;
+    int n = 0;
+    for (const MarkingPoint& p : findMarkingPoints({a, b}, images, kMpp, point_options))
+      n += (p.position_px - corner).norm() < 10.0;
+    return n;
+  };
+  EXPECT_EQ(pointsAtCorner(segment(right, 1.5, false), segment(down, 0.6, false)), 1);
+  EXPECT_EQ(pointsAtCorner(segment(right, 1.5, false), segment(down, 0.2, true)), 1);
+  EXPECT_EQ(pointsAtCorner(segment(right, 0.6, false), segment(down, 0.2, true)), 0)
+      << "partner shorter than min_stub_partner_length_m";
+  // Even when the length bound would accept it, a stub is no partner for a stub.
+  EXPECT_EQ(pointsAtCorner(segment(right, 0.2, false), segment(down, 0.2, true), 0.1), 1);
+  EXPECT_EQ(pointsAtCorner(segment(right, 0.2, true), segment(down, 0.2, true), 0.1), 0)
+      << "two stubs";
 }
 
 TEST(ClassicalSlotDetector, PerpendicularRowCornersTypesAndOccupancy) {

@@ -12,7 +12,7 @@
 //   detector:
 //     type: classical
 //     confidence_threshold: 0.5
-//     lines:  {tophat_size_m: 0.45, ...}        # MarkingLineOptions
+//     lines:  {ground_window_m: 0.8, ...}       # MarkingLineOptions
 //     points: {min_junction_angle_deg: 30, ...} # MarkingPointOptions
 //     slots:  {perpendicular_min_entrance_m: 1.9, ...}  # SlotInferenceOptions
 #pragma once
@@ -25,6 +25,11 @@
 #include "vipsodom/perception/slot_detector.h"
 
 namespace vipsodom::perception {
+
+struct MarkingStages {
+  MarkingImages images;
+  std::vector<MarkingLineSegment> lines;
+};
 
 struct SlotInferenceOptions {
   // Entrance widths accepted for perpendicular/angled slots (measured perpendicular to the
@@ -74,9 +79,9 @@ class ClassicalSlotDetector : public SlotDetector {
   std::string type() const override { return "classical"; }
   const ClassicalSlotDetectorOptions& options() const { return options_; }
 
-  // The marking-line segments of the last stages, for inspection and drawing.
-  std::vector<MarkingLineSegment> detectLines(const cv::Mat& bev_image,
-                                              double metres_per_pixel) const;
+  // Stages 1 (paint images) and 2's input (marking-line segments) as detect() computes
+  // them, for inspection, drawing and tests.
+  MarkingStages markingStages(const cv::Mat& bev_image, double metres_per_pixel) const;
 
  protected:
   SlotDetectionResult detectCandidates(const cv::Mat& bev_image,

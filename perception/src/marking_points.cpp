@@ -20,6 +20,8 @@ MarkingPointOptions MarkingPointOptions::fromYaml(const YAML::Node& node,
                               {"full_contrast", &o.full_contrast},
                               {"full_ridge_fraction", &o.full_ridge_fraction},
                               {"min_stub_partner_length_m", &o.min_stub_partner_length_m},
+                              {"compact_min_branch_m", &o.compact_min_branch_m},
+                              {"compact_max_gap_m", &o.compact_max_gap_m},
                               {"nms_radius_m", &o.nms_radius_m},
                               {"refine_window_m", &o.refine_window_m}});
   return o;
@@ -111,6 +113,21 @@ Side branchesAt(double t, double len, const Eigen::Vector2d& dir, double end_tol
   return side;
 }
 
+// Length of paint along a ray from `origin` in direction `dir`, on the paint mask: where the
+// last paint pixel lies before more than `max_gap` pixels without paint. Measured on the
+// image, not on the segments, so a branch that thinning left short gets its painted length.
+double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                double max_gap, double max_length) {
+  double last = 0.0;
+  for (double t = 0.0; t <= max_length && t - last <= max_gap; t += 1.0) {
+    const Eigen::Vector2d q = origin + t * dir;
+    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) break;
+    if (mask.at<uchar>(y, x)) last = t;
+  }
+  return last;
+}
+
 }  // namespace
 
 std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment>& segments,
@@ -123,10 +140,13 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
     for (size_t j = i + 1; j < segments.size(); ++j) {
       const MarkingLineSegment& a = segments[i];
       const MarkingLineSegment& b = segments[j];
-      // A stub makes a junction only with a long line (texture gives many short pieces).
+      // A stub makes a junction only with a long line (texture gives many short pieces),
+      // or as a branch of a compact T mark (checked below, on the paint).
+      bool needs_compact_t = false;
       if (a.is_stub || b.is_stub) {
         const MarkingLineSegment& partner = a.is_stub ? b : a;
-        if (partner.is_stub || partner.length() < options.min_stub_partner_length_m * px) continue;
+        needs_compact_t =
+            partner.is_stub || partner.length() < options.min_stub_partner_length_m * px;
       }
       const Line la{a.p0, a.direction()}, lb{b.p0, b.direction()};
       const double sin_angle = std::abs(la.dir.x() * lb.dir.y() - la.dir.y() * lb.dir.x());
@@ -170,8 +190,24 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       mp.shape = n == 2   ? MarkingPointShape::kL
                  : n == 3 ? MarkingPointShape::kT
                           : MarkingPointShape::kCross;
-      const double c_len = clamp01(longest / (options.full_long_branch_m * px)) *
-                           clamp01(shortest / (options.full_short_branch_m * px));
+      // Compact T marks (a short bar and stem painted instead of full lines) have no long
+      // branch. They count when all three branches are solid paint for at least
+      // compact_min_branch_m, measured on the mask from the junction: texture junctions
+      // rarely have three such branches.
+      double c_compact = 0.0;
+      if (n == 3 && options.compact_min_branch_m > 0.0) {
+        double shortest_run = 1e18;
+        for (const Eigen::Vector2d& dir : mp.branch_directions)
+          shortest_run = std::min(
+              shortest_run, paintRun(images.mask, position, dir, options.compact_max_gap_m * px,
+                                     options.full_short_branch_m * px));
+        if (shortest_run >= options.compact_min_branch_m * px)
+          c_compact = clamp01(shortest_run / (options.full_short_branch_m * px));
+      }
+      if (needs_compact_t && c_compact <= 0.0) continue;
+      const double c_len = std::max(clamp01(longest / (options.full_long_branch_m * px)) *
+                                        clamp01(shortest / (options.full_short_branch_m * px)),
+                                    c_compact);
       const double c_contrast =
           clamp01(std::min(a.relative_contrast, b.relative_contrast) / options.full_contrast);
       const double c_angle = clamp01((sin_angle - min_sin) / (std::sin(M_PI / 4) - min_sin));

@@ -19,6 +19,7 @@ SlotInferenceOptions SlotInferenceOptions::fromYaml(const YAML::Node& node,
                               {"parallel_max_entrance_m", &o.parallel_max_entrance_m},
                               {"perpendicular_depth_m", &o.perpendicular_depth_m},
                               {"parallel_depth_m", &o.parallel_depth_m},
+                              {"parallel_max_side_m", &o.parallel_max_side_m},
                               {"right_angle_tolerance_deg", &o.right_angle_tolerance_deg},
                               {"min_slot_angle_deg", &o.min_slot_angle_deg},
                               {"max_depth_disagreement_deg", &o.max_depth_disagreement_deg},
@@ -162,6 +163,7 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
       // Depth direction: the separating lines at both ends must go to the same side.
       double best_score = 0.0, side_used = 0.0;
       Eigen::Vector2d da = Eigen::Vector2d::Zero(), db = Eigen::Vector2d::Zero();
+      double longest_side = 0.0;
       for (double side : {1.0, -1.0}) {
         Eigen::Vector2d dir_a, dir_b;
         double len_a, len_b;
@@ -173,6 +175,7 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
           side_used = side;
           da = dir_a;
           db = dir_b;
+          longest_side = std::max(len_a, len_b);
         }
       }
       if (side_used == 0.0) continue;
@@ -187,6 +190,9 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
           slot.type = SlotType::kPerpendicular;
         } else if (width_m >= options.parallel_min_entrance_m &&
                    width_m <= options.parallel_max_entrance_m) {
+          // The side lines of a parallel slot end at its back line; lines that go on far
+          // beyond are the entrance lines of two rows facing each other across an aisle.
+          if (longest_side > options.parallel_max_side_m * px) continue;
           slot.type = SlotType::kParallel;
           depth_m = options.parallel_depth_m;
         } else {

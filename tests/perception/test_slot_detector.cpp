@@ -277,6 +277,62 @@ TEST(MarkingPoints, StubsPairOnlyWithLongLines) {
       << "two stubs";
 }
 
+// Compact T marks (a 0.9 m bar and a 0.6 m stem instead of full lines, as in the
+// simulator's marked rows) have no long branch; the paint-run check on all three branches
+// gives them full length confidence. The same strokes as an L (two branches) stay below the
+// threshold: the check needs three.
+TEST(MarkingPoints, CompactTMarksCountWithoutALongBranch) {
+  Scene scene{groundImage(19), {}, {}};
+  const double px = 1.0 / kMpp;
+  const Eigen::Vector2d t_mark(150, 200), l_mark(400, 380);
+  const Eigen::Vector2d along(1, 0), into(0, 1);
+  paint(scene.image, t_mark - 0.45 * px * along, t_mark + 0.45 * px * along, 0.15);
+  paint(scene.image, t_mark, t_mark + 0.6 * px * into, 0.15);
+  paint(scene.image, l_mark, l_mark + 0.45 * px * along, 0.15);
+  paint(scene.image, l_mark, l_mark + 0.6 * px * into, 0.15);
+  scene.truth.marking_points_px.push_back(t_mark);
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  auto pointsNear = [&](const ClassicalSlotDetectorOptions& options, const Eigen::Vector2d& at) {
+    int n = 0;
+    for (const MarkingPoint& p :
+         ClassicalSlotDetector(options).detect(blurred, kMpp).marking_points)
+      n += (p.position_px - at).norm() < pointTolerancePx(kSize);
+    return n;
+  };
+  const ClassicalSlotDetectorOptions defaults;
+  EXPECT_EQ(pointsNear(defaults, t_mark), 1);
+  EXPECT_EQ(pointsNear(defaults, l_mark), 0) << "a short L is not a compact T";
+  ClassicalSlotDetectorOptions no_compact;
+  no_compact.points.compact_min_branch_m = 0.0;
+  EXPECT_EQ(pointsNear(no_compact, t_mark), 0) << "without the check the T should be too weak";
+}
+
+// Two rows facing each other across a 6 m aisle: their entrance points pair at a parallel
+// slot's width, with the entrance lines as "side lines" to the same side. Those go on far
+// beyond a parallel slot's depth, which parallel_max_side_m rejects.
+TEST(ClassicalSlotDetector, NoParallelSlotAcrossAnAisle) {
+  Scene scene{groundImage(23), {}, {}};
+  const double px = 1.0 / kMpp;
+  drawRow(scene, {40, 130}, {1, 0}, {0, -1}, 2.5, 2.5, 3);
+  drawRow(scene, {40, 130 + 6.0 * px}, {1, 0}, {0, 1}, 2.5, 2.5, 3);
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  auto slotsAcross = [&](const ClassicalSlotDetectorOptions& options) {
+    int n = 0;
+    for (const SlotDetection& s : ClassicalSlotDetector(options).detect(blurred, kMpp).slots)
+      n += std::abs(s.corners_px[1].y() - s.corners_px[0].y()) > 3.0 * px;
+    return n;
+  };
+  EXPECT_EQ(slotsAcross(ClassicalSlotDetectorOptions()), 0);
+  ClassicalSlotDetectorOptions unbounded;
+  unbounded.slots.parallel_max_side_m = 100.0;
+  EXPECT_GE(slotsAcross(unbounded), 1) << "the scene should produce the cross-aisle pair";
+  DetectionMetrics m;
+  m.add(ClassicalSlotDetector().detect(blurred, kMpp), scene.truth, pointTolerancePx(kSize));
+  EXPECT_EQ(m.matched_slots, 6) << m.report();
+}
+
 TEST(ClassicalSlotDetector, PerpendicularRowCornersTypesAndOccupancy) {
   Scene scene{groundImage(3), {}, {}};
   drawRow(scene, {60, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 3);
@@ -406,14 +462,21 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
              uv.y() < bev.height() - margin && !renderer.groundPointHidden(T_w_b, xyz_b.head<2>());
     };
     for (const WorldSlot& s : world.slots) {
+      // A marking point is labelled when the junction is visible: its corner and its
+      // separating line 0.2 m into the slot (a parked car often hides the line; the bare
+      // entrance line left in view is no junction for anyone to see).
+      auto junctionVisible = [&](int c) {
+        const Eigen::Vector2d side = (s.corners[c == 0 ? 3 : 2] - s.corners[c]).normalized();
+        return visible(s.corners[c]) && visible(s.corners[c] + 0.2 * side);
+      };
       for (int c = 0; c < 2; ++c) {
-        if (!visible(s.corners[c])) continue;
+        if (!junctionVisible(c)) continue;
         const Eigen::Vector2d uv = toPixel(s.corners[c]);
         bool duplicate = false;
         for (const auto& q : truth.marking_points_px) duplicate |= (q - uv).norm() < 3.0;
         if (!duplicate) truth.marking_points_px.push_back(uv);
       }
-      if (visible(s.corners[0]) && visible(s.corners[1]))
+      if (junctionVisible(0) && junctionVisible(1))
         truth.slot_entrances_px.push_back({toPixel(s.corners[0]), toPixel(s.corners[1])});
     }
     if (truth.marking_points_px.empty()) continue;

@@ -29,6 +29,12 @@ struct MarkingPointOptions {
   double full_ridge_fraction = 1.0;
   // A stub segment (MarkingLineSegment::is_stub) joins only a line at least this long.
   double min_stub_partner_length_m = 1.0;
+  // Compact T marks: a three-branch junction whose every branch is paint for at least
+  // compact_min_branch_m (on the mask from the junction, gaps up to compact_max_gap_m) gets
+  // full length confidence at full_short_branch_m, also when one line is a stub or shorter
+  // than min_stub_partner_length_m; 0 disables.
+  double compact_min_branch_m = 0.3;
+  double compact_max_gap_m = 0.06;
   // Junctions closer than this are one marking point (the most confident is kept).
   double nms_radius_m = 0.30;
   // Half size of the window used for the sub-pixel refit of the two lines.

@@ -41,6 +41,8 @@ struct SlotInferenceOptions {
   // Depth of the far corners (they are rarely visible in a BEV).
   double perpendicular_depth_m = 5.0;
   double parallel_depth_m = 2.5;
+  // A parallel slot's side lines (painted, from the entrance points) are at most this long.
+  double parallel_max_side_m = 4.0;
   // Depth directions within this of 90 deg to the entrance make a right-angle slot.
   double right_angle_tolerance_deg = 12.0;
   // Slots whose depth direction is closer to the entrance than this are rejected.

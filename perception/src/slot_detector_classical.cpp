@@ -20,6 +20,7 @@ SlotInferenceOptions SlotInferenceOptions::fromYaml(const YAML::Node& node,
                               {"perpendicular_depth_m", &o.perpendicular_depth_m},
                               {"parallel_depth_m", &o.parallel_depth_m},
                               {"parallel_max_side_m", &o.parallel_max_side_m},
+                              {"entrance_branch_tolerance_deg", &o.entrance_branch_tolerance_deg},
                               {"right_angle_tolerance_deg", &o.right_angle_tolerance_deg},
                               {"min_slot_angle_deg", &o.min_slot_angle_deg},
                               {"max_depth_disagreement_deg", &o.max_depth_disagreement_deg},
@@ -179,6 +180,18 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
         }
       }
       if (side_used == 0.0) continue;
+      // The entrance line: T and L marks have a painted branch along the entrance at both
+      // points (the bar of a T, the arm of an L). A pair without it is two unrelated
+      // junctions (a kerb corner and a slot corner, points of two different rows).
+      if (options.entrance_branch_tolerance_deg > 0.0) {
+        const double min_cos = std::cos(options.entrance_branch_tolerance_deg * deg);
+        auto alongEntrance = [&](const MarkingPoint& p) {
+          for (const Eigen::Vector2d& d : p.branch_directions)
+            if (std::abs(d.dot(e)) >= min_cos) return true;
+          return false;
+        };
+        if (!alongEntrance(points[i]) || !alongEntrance(points[j])) continue;
+      }
       const Eigen::Vector2d depth_dir = (da + db).normalized();
       const double sin_angle = std::abs(cross2(e, depth_dir));
       const double width_m = length * sin_angle / px;

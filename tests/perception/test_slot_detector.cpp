@@ -333,6 +333,38 @@ TEST(ClassicalSlotDetector, NoParallelSlotAcrossAnAisle) {
   EXPECT_EQ(m.matched_slots, 6) << m.report();
 }
 
+// Slot inference on given points: two junctions 2.5 m apart whose separating lines both go
+// down pair into a slot only when both have a branch along the entrance (the bar of a T,
+// the arm of an L); a junction of a separator with a line at 50 deg to the entrance (a kerb,
+// a car edge) is no entrance corner.
+TEST(SlotInference, EntrancePointsNeedABranchAlongTheEntrance) {
+  const double px = 1.0 / kMpp;
+  const MarkingImages images =
+      extractMarkingImages(groundImage(29), kMpp, ClassicalSlotDetectorOptions().lines);
+  auto point = [&](const Eigen::Vector2d& at, const std::vector<Eigen::Vector2d>& branches) {
+    MarkingPoint p;
+    p.position_px = at;
+    for (const Eigen::Vector2d& d : branches) {
+      p.branch_directions.push_back(d.normalized());
+      p.branch_lengths_px.push_back(1.5 * px);
+    }
+    p.confidence = 0.9;
+    return p;
+  };
+  const Eigen::Vector2d left(150, 200), right = left + Eigen::Vector2d(2.5 * px, 0);
+  const Eigen::Vector2d down(0, 1), along(1, 0), slanted(std::cos(0.87), std::sin(0.87));
+  const SlotInferenceOptions options;
+  const MarkingPoint t_left = point(left, {down, along, -along});
+  const MarkingPoint t_right = point(right, {down, along, -along});
+  const MarkingPoint kerb_right = point(right, {down, -slanted});
+  EXPECT_EQ(inferSlots({t_left, t_right}, images, kMpp, options).size(), 1u);
+  EXPECT_EQ(inferSlots({t_left, kerb_right}, images, kMpp, options).size(), 0u);
+  SlotInferenceOptions unchecked = options;
+  unchecked.entrance_branch_tolerance_deg = 0.0;
+  EXPECT_EQ(inferSlots({t_left, kerb_right}, images, kMpp, unchecked).size(), 1u)
+      << "without the check the pair should make a slot";
+}
+
 TEST(ClassicalSlotDetector, PerpendicularRowCornersTypesAndOccupancy) {
   Scene scene{groundImage(3), {}, {}};
   drawRow(scene, {60, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 3);
@@ -487,12 +519,13 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
   std::cout << "simulated BEV frames:\n" << metrics.report();
   EXPECT_GE(metrics.pointPrecision(), 0.95) << metrics.report();
   // Issue 5 asks for recall >= 0.90 on simulated frames; the classical detector measures
-  // 0.758 here (2026-12-16: 72 of 95 points, precision 1.000; was 0.695 before the ridge
-  // test, stubs and the 0.25 m minimum segment). The misses are the Y-shaped T marks of the
-  // angled rows (0.45 m arms, 0.6 m stub: short branches give low confidence) and
-  // junctions whose paint is worn through next to parked cars. This bound is a regression guard
-  // below the measured value, NOT the target.
-  EXPECT_GE(metrics.pointRecall(), 0.72) << metrics.report();
+  // 0.854 here (2026-12-16, session 4: 76 of 89 points, precision 0.987; slots 0.773 /
+  // 0.797). With the labels of session 3 (every unhidden corner, 95 points) it is 0.800
+  // (was 0.758 before the compact-T check). The misses: short, thick stems whose skeleton
+  // spur points the wrong way (the junction lands > 10 px off or is not found), marks cut
+  // by the image border or half hidden by a car. This bound is a regression guard below
+  // the measured value, NOT the target.
+  EXPECT_GE(metrics.pointRecall(), 0.82) << metrics.report();
 }
 
 // --- real images ---------------------------------------------------------------------------
@@ -516,12 +549,14 @@ TEST(ClassicalSlotDetector, RealPs2Sample) {
                 pointTolerancePx(image.cols));
   }
   std::cout << "PS2.0 sample (20 real images):\n" << metrics.report();
-  // Measured with the defaults (2026-12-16): point precision 0.744, recall 0.653 (32 of 43
-  // detections correct, 49 labelled); slots 0.500 / 0.393. The issue's target (0.80 / 0.70)
-  // is NOT reached by the classical detector; these bounds guard against regressions.
-  EXPECT_GE(metrics.pointPrecision(), 0.72) << metrics.report();
+  // Measured with the defaults (2026-12-16, session 4): point precision 0.842, recall 0.653
+  // (32 of 38 detections correct, 49 labelled); slots 0.800 / 0.429. The issue's precision
+  // target (0.80) is asserted; its recall target (0.70) is NOT reached by the classical
+  // detector (the misses are faint far-field lines and corners whose lines stop short, no
+  // candidate junction at all), so recall and the slot figures are regression guards.
+  EXPECT_GE(metrics.pointPrecision(), 0.80) << metrics.report();
   EXPECT_GE(metrics.pointRecall(), 0.63) << metrics.report();
-  EXPECT_GE(metrics.slotPrecision(), 0.45) << metrics.report();
+  EXPECT_GE(metrics.slotPrecision(), 0.75) << metrics.report();
   EXPECT_GE(metrics.slotRecall(), 0.35) << metrics.report();
   EXPECT_LT(metrics.meanPointErrorPx(), 2.0) << metrics.report();
 }

@@ -43,6 +43,9 @@ struct SlotInferenceOptions {
   double parallel_depth_m = 2.5;
   // A parallel slot's side lines (painted, from the entrance points) are at most this long.
   double parallel_max_side_m = 4.0;
+  // Both entrance points need a branch within this of the entrance direction (the painted
+  // entrance line of T and L marks); 0 disables the check.
+  double entrance_branch_tolerance_deg = 15.0;
   // Depth directions within this of 90 deg to the entrance make a right-angle slot.
   double right_angle_tolerance_deg = 12.0;
   // Slots whose depth direction is closer to the entrance than this are rejected.

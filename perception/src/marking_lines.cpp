@@ -1,6 +1,7 @@
 #include "vipsodom/perception/marking_lines.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
@@ -26,7 +27,8 @@ MarkingLineOptions MarkingLineOptions::fromYaml(const YAML::Node& node,
                               {"merge_offset_m", &o.merge_offset_m},
                               {"merge_gap_m", &o.merge_gap_m},
                               {"min_coverage", &o.min_coverage},
-                              {"min_flank_balance", &o.min_flank_balance}});
+                              {"min_flank_balance", &o.min_flank_balance},
+                              {"min_stem_length_m", &o.min_stem_length_m}});
   return o;
 }
 
@@ -241,6 +243,87 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
   return true;
 }
 
+// Length of paint along a ray on the mask: where the last paint pixel lies before more
+// than `max_gap` pixels without paint.
+double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
+                double max_gap, double max_length) {
+  double last = 0.0;
+  for (double t = 0.0; t <= max_length && t - last <= max_gap; t += 1.0) {
+    const Eigen::Vector2d q = origin + t * dir;
+    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) break;
+    if (mask.at<uchar>(y, x)) last = t;
+  }
+  return last;
+}
+
+// Stems that thinning loses or bends: a short, thick stem leaving a line (the stem of a
+// compact T, the separator stub of a worn T) thins to a spur that is too short or points
+// the wrong way. Here the stem is found on the paint instead. Along each side of `line`,
+// just outside its stroke, runs of paint as wide as a line are where something leaves it;
+// from the run's centre on the line a fan of rays (30-150 deg) measures how far the paint
+// reaches beyond the stroke, and the stem's direction is the middle of the fan's plateau
+// (the longest single ray would be the stem's diagonal, biased by its width). The stem
+// segment then gets the same cross-section refit and checks as any other line.
+std::vector<MarkingLineSegment> findStems(const MarkingImages& images,
+                                          const MarkingLineSegment& line, double px,
+                                          const MarkingLineOptions& options, double band) {
+  std::vector<MarkingLineSegment> stems;
+  const Eigen::Vector2d d = line.direction();
+  const Eigen::Vector2d n(-d.y(), d.x());
+  const double half_width = 0.5 * line.width_px;
+  const double len = line.length();
+  const double min_run = options.min_line_width_m * px;
+  const double max_run = 3.0 * options.max_line_width_m * px;
+  const double min_stem = options.min_stem_length_m * px;
+  auto paintAt = [&](const Eigen::Vector2d& q) {
+    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    return x >= 0 && y >= 0 && x < images.mask.cols && y < images.mask.rows &&
+           images.mask.at<uchar>(y, x) != 0;
+  };
+  for (double side : {1.0, -1.0}) {
+    std::vector<std::pair<double, double>> runs;
+    double run_start = -1.0;
+    for (double t = 0.0; t <= len + 1.0; t += 1.0) {
+      const Eigen::Vector2d c = line.p0 + std::min(t, len) * d;
+      const bool present = t <= len && paintAt(c + side * (half_width + 2.0) * n) &&
+                           paintAt(c + side * (half_width + 4.0) * n);
+      if (present && run_start < 0.0) run_start = t;
+      if (!present && run_start >= 0.0) {
+        runs.emplace_back(run_start, t - 1.0);
+        run_start = -1.0;
+      }
+    }
+    for (const auto& [t0, t1] : runs) {
+      if (t1 - t0 + 1.0 < min_run || t1 - t0 + 1.0 > max_run) continue;
+      const Eigen::Vector2d origin = line.p0 + 0.5 * (t0 + t1) * d;
+      constexpr int kRays = 61;  // 30 to 150 deg in 2 deg steps
+      std::array<double, kRays> beyond{};
+      int best = 0;
+      for (int k = 0; k < kRays; ++k) {
+        const double angle = (30.0 + 2.0 * k) * M_PI / 180.0;
+        const Eigen::Vector2d r = std::cos(angle) * d + side * std::sin(angle) * n;
+        beyond[k] = paintRun(images.mask, origin, r, options.max_line_gap_m * px, 2.0 * px) -
+                    half_width / std::sin(angle);
+        if (beyond[k] > beyond[best]) best = k;
+      }
+      if (beyond[best] < min_stem) continue;
+      int lo = best, hi = best;
+      while (lo > 0 && beyond[lo - 1] >= 0.85 * beyond[best]) --lo;
+      while (hi + 1 < kRays && beyond[hi + 1] >= 0.85 * beyond[best]) ++hi;
+      const double angle = (30.0 + (lo + hi)) * M_PI / 180.0;  // middle of the plateau
+      const Eigen::Vector2d r = std::cos(angle) * d + side * std::sin(angle) * n;
+      const double start = half_width / std::sin(angle);
+      MarkingLineSegment stem;
+      stem.p0 = origin + start * r;
+      stem.p1 = origin + (start + beyond[best]) * r;
+      if (!refitSegment(images, band, stem)) continue;
+      stems.push_back(stem);
+    }
+  }
+  return stems;
+}
+
 }  // namespace
 
 cv::Mat thinBinaryMask(const cv::Mat& mask) {
@@ -350,19 +433,45 @@ std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
 
   std::vector<MarkingLineSegment> segments;
   const double band = 0.5 * options.max_line_width_m * px + 1.0;
+  // The checks every refitted segment must pass to count as a painted line.
+  auto passes = [&](const MarkingLineSegment& seg) {
+    return seg.width_px >= options.min_line_width_m * px &&
+           seg.width_px <= options.max_line_width_m * px && seg.coverage >= options.min_coverage &&
+           seg.flank_balance >= options.min_flank_balance;
+  };
   for (const WorkingSegment& piece : pieces) {
     MarkingLineSegment seg;
     seg.p0 = piece.p0;
     seg.p1 = piece.p1;
     if (seg.length() < min_len) continue;
-    if (!refitSegment(images, band, seg)) continue;
-    if (seg.width_px < options.min_line_width_m * px ||
-        seg.width_px > options.max_line_width_m * px)
-      continue;
-    if (seg.coverage < options.min_coverage) continue;
-    if (seg.flank_balance < options.min_flank_balance) continue;
+    if (!refitSegment(images, band, seg) || !passes(seg)) continue;
     seg.is_stub = seg.length() < min_full_len;
     segments.push_back(seg);
+  }
+  if (options.min_stem_length_m > 0.0) {
+    const size_t found = segments.size();
+    for (size_t k = 0; k < found; ++k) {
+      if (segments[k].is_stub) continue;
+      for (MarkingLineSegment& stem : findStems(images, segments[k], px, options, band)) {
+        if (!passes(stem)) continue;
+        // A stem that is already a segment (same line, overlapping) adds nothing.
+        bool known = false;
+        for (size_t m = 0; m < segments.size() && !known; ++m) {
+          const MarkingLineSegment& o = segments[m];
+          const Eigen::Vector2d od = o.direction(), on(-od.y(), od.x());
+          const double sin_angle =
+              std::abs(od.x() * stem.direction().y() - od.y() * stem.direction().x());
+          const double t0 = od.dot(stem.p0 - o.p0), t1 = od.dot(stem.p1 - o.p0);
+          known =
+              sin_angle < std::sin(options.merge_angle_deg * CV_PI / 180.0) &&
+              std::abs(on.dot(0.5 * (stem.p0 + stem.p1) - o.p0)) < options.merge_offset_m * px &&
+              std::max(t0, t1) > 0.0 && std::min(t0, t1) < o.length();
+        }
+        if (known) continue;
+        stem.is_stub = stem.length() < min_full_len;
+        segments.push_back(stem);
+      }
+    }
   }
   return segments;
 }

@@ -308,6 +308,36 @@ TEST(MarkingPoints, CompactTMarksCountWithoutALongBranch) {
   EXPECT_EQ(pointsNear(no_compact, t_mark), 0) << "without the check the T should be too weak";
 }
 
+// Thick, short stems at 45 deg (compact Y marks far from the cameras: a 1 m bar, a 0.6 m
+// stem, 0.2 m wide and blurred): thinning turns the stem into a spur that is too short or
+// points the wrong way, so the junction is missed or lands off the corner. The stem search (lines.min_stem_length_m)
+// finds the stem on the paint beside the bar.
+TEST(MarkingLines, StemSearchRecoversThickShortStems) {
+  Scene scene{groundImage(31), {}, {}};
+  const double px = 1.0 / kMpp;
+  const Eigen::Vector2d along(0, 1), stem_dir = Eigen::Vector2d(1, -1).normalized();
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector2d c(120.0 + 150.0 * k, 150.0 + 120.0 * k);
+    paint(scene.image, c - 0.5 * px * along, c + 0.5 * px * along, 0.2);
+    paint(scene.image, c, c + 0.6 * px * stem_dir, 0.2);
+    scene.truth.marking_points_px.push_back(c);
+  }
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 2.0);
+  auto matched = [&](const ClassicalSlotDetectorOptions& options) {
+    DetectionMetrics metrics;
+    metrics.add(ClassicalSlotDetector(options).detect(blurred, kMpp), scene.truth,
+                pointTolerancePx(kSize));
+    return std::make_pair(metrics.matched_points, metrics.detected_points);
+  };
+  const auto [found, detected] = matched(ClassicalSlotDetectorOptions());
+  EXPECT_EQ(found, 3);
+  EXPECT_EQ(detected, 3);
+  ClassicalSlotDetectorOptions no_stem_search;
+  no_stem_search.lines.min_stem_length_m = 0.0;
+  EXPECT_LT(matched(no_stem_search).first, 3) << "the skeleton alone should miss a stem";
+}
+
 // Two rows facing each other across a 6 m aisle: their entrance points pair at a parallel
 // slot's width, with the entrance lines as "side lines" to the same side. Those go on far
 // beyond a parallel slot's depth, which parallel_max_side_m rejects.

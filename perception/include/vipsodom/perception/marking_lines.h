@@ -39,6 +39,10 @@ struct MarkingLineOptions {
   // cross-sections must be ridges (both flanks darker, the smaller rise at least a third of
   // the larger); a one-sided edge has none.
   double min_flank_balance = 0.3;
+  // Stems found on the paint beside each line (see findStems in marking_lines.cpp): paint
+  // that leaves a line's stroke for at least this far becomes a segment too, for the short,
+  // thick stems that thinning loses or bends; 0 disables.
+  double min_stem_length_m = 0.3;
 
   // Reads the keys present in `node`; unknown keys throw naming `context`.
   static MarkingLineOptions fromYaml(const YAML::Node& node, const std::string& context);

@@ -28,7 +28,8 @@ MarkingLineOptions MarkingLineOptions::fromYaml(const YAML::Node& node,
                               {"merge_gap_m", &o.merge_gap_m},
                               {"min_coverage", &o.min_coverage},
                               {"min_flank_balance", &o.min_flank_balance},
-                              {"min_stem_length_m", &o.min_stem_length_m}});
+                              {"min_stem_length_m", &o.min_stem_length_m},
+                              {"weak_contrast_factor", &o.weak_contrast_factor}});
   return o;
 }
 
@@ -395,6 +396,29 @@ MarkingImages extractMarkingImages(const cv::Mat& bev_image, double metres_per_p
   cv::Mat strong =
       (out.relative > options.min_relative_contrast) & (out.tophat > options.min_absolute_contrast);
   strong &= out.valid;
+  // Hysteresis (as in Canny's edge linking): paint that fades (worn near a corner, in shadow,
+  // blurred far from the cameras) is kept down to weak_contrast_factor of both thresholds
+  // where it is connected to paint above them; weak patches on their own stay out.
+  if (options.weak_contrast_factor < 1.0) {
+    cv::Mat weak = (out.relative > options.weak_contrast_factor * options.min_relative_contrast) &
+                   (out.tophat > options.weak_contrast_factor * options.min_absolute_contrast);
+    weak &= out.valid;
+    cv::Mat labels;
+    const int count = cv::connectedComponents(weak, labels, 8, CV_32S);
+    std::vector<uchar> seeded(count, 0);
+    for (int y = 0; y < labels.rows; ++y) {
+      const int* l = labels.ptr<int>(y);
+      const uchar* st = strong.ptr<uchar>(y);
+      for (int x = 0; x < labels.cols; ++x)
+        if (st[x]) seeded[l[x]] = 1;
+    }
+    for (int y = 0; y < labels.rows; ++y) {
+      const int* l = labels.ptr<int>(y);
+      uchar* st = strong.ptr<uchar>(y);
+      for (int x = 0; x < labels.cols; ++x)
+        if (l[x] > 0 && seeded[l[x]]) st[x] = 255;
+    }
+  }
   // Remove speckle narrower than a thin line.
   const int speckle =
       std::max(1, static_cast<int>(std::lround(options.min_line_width_m / metres_per_pixel)));

@@ -15,6 +15,8 @@ MarkingPointOptions MarkingPointOptions::fromYaml(const YAML::Node& node,
                              {{"min_junction_angle_deg", &o.min_junction_angle_deg},
                               {"end_tolerance_m", &o.end_tolerance_m},
                               {"max_gap_m", &o.max_gap_m},
+                              {"max_bridged_gap_m", &o.max_bridged_gap_m},
+                              {"min_bridge_ridge_fraction", &o.min_bridge_ridge_fraction},
                               {"full_long_branch_m", &o.full_long_branch_m},
                               {"full_short_branch_m", &o.full_short_branch_m},
                               {"full_contrast", &o.full_contrast},
@@ -23,6 +25,7 @@ MarkingPointOptions MarkingPointOptions::fromYaml(const YAML::Node& node,
                               {"compact_min_branch_m", &o.compact_min_branch_m},
                               {"compact_max_gap_m", &o.compact_max_gap_m},
                               {"nms_radius_m", &o.nms_radius_m},
+                              {"border_margin_m", &o.border_margin_m},
                               {"refine_window_m", &o.refine_window_m}});
   return o;
 }
@@ -128,6 +131,32 @@ double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin, const Eigen:
   return last;
 }
 
+// Whether the stretch from `start` along `dir` (length `length`) is faint paint: paint
+// that fades near a corner (worn, or next to a bright area that raises the local ground
+// level) drops out of the mask, but is still a ridge, brighter than the ground on both
+// flanks at `flank` from the centre. True when at least `min_fraction` of the 1 px steps
+// are ridges.
+bool faintPaint(const cv::Mat& gray, const cv::Mat& valid, const Eigen::Vector2d& start,
+                const Eigen::Vector2d& dir, double length, double flank, double min_fraction) {
+  if (length <= 0.0) return true;
+  const Eigen::Vector2d n(-dir.y(), dir.x());
+  int ridges = 0, samples = 0;
+  auto grey = [&](const Eigen::Vector2d& q, double& v) {
+    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    if (x < 0 || y < 0 || x >= gray.cols || y >= gray.rows || !valid.at<uchar>(y, x)) return false;
+    v = gray.at<uchar>(y, x);
+    return true;
+  };
+  for (double t = 0.5; t < length; t += 1.0) {
+    const Eigen::Vector2d c = start + t * dir;
+    double vc, vl, vr;
+    ++samples;
+    if (!grey(c, vc) || !grey(c + flank * n, vl) || !grey(c - flank * n, vr)) continue;
+    ridges += vc > vl + 2.0 && vc > vr + 2.0;
+  }
+  return samples > 0 && ridges >= min_fraction * samples;
+}
+
 }  // namespace
 
 std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment>& segments,
@@ -153,15 +182,33 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       if (sin_angle < min_sin) continue;
       const auto p = intersect(la, lb);
       if (!p) continue;
-      const Side sa = branchesAt(la.dir.dot(*p - a.p0), a.length(), la.dir,
-                                 options.end_tolerance_m * px, options.max_gap_m * px);
-      const Side sb = branchesAt(lb.dir.dot(*p - b.p0), b.length(), lb.dir,
-                                 options.end_tolerance_m * px, options.max_gap_m * px);
+      // Gaps up to max_gap_m are accepted as they are; longer ones, up to
+      // max_bridged_gap_m, only when the gap is faint paint (see faintPaint).
+      const double gap_limit = std::max(options.max_gap_m, options.max_bridged_gap_m) * px;
+      const double ta = la.dir.dot(*p - a.p0), tb = lb.dir.dot(*p - b.p0);
+      const Side sa = branchesAt(ta, a.length(), la.dir, options.end_tolerance_m * px, gap_limit);
+      const Side sb = branchesAt(tb, b.length(), lb.dir, options.end_tolerance_m * px, gap_limit);
       if (!sa.ok || !sb.ok) continue;
+      auto gapBridged = [&](const MarkingLineSegment& s, const Line& l, double t,
+                            const MarkingLineSegment& other) {
+        const double beyond = std::max(-t, t - s.length());
+        if (beyond <= options.max_gap_m * px) return true;
+        const Eigen::Vector2d end = t < 0 ? s.p0 : s.p1;
+        const Eigen::Vector2d dir = t < 0 ? Eigen::Vector2d(-l.dir) : l.dir;
+        return faintPaint(images.gray, images.valid, end, dir, beyond - 0.5 * other.width_px,
+                          0.5 * s.width_px + 2.0, options.min_bridge_ridge_fraction);
+      };
+      if (!gapBridged(a, la, ta, b) || !gapBridged(b, lb, tb, a)) continue;
       const int xi = static_cast<int>(std::lround(p->x())),
                 yi = static_cast<int>(std::lround(p->y()));
       if (xi < 0 || yi < 0 || xi >= images.valid.cols || yi >= images.valid.rows ||
           !images.valid.at<uchar>(yi, xi))
+        continue;
+      // Next to the image border a branch towards it is cut: the T or L shape cannot be
+      // verified, and car bodies and kerbs leaving the image make false junctions there.
+      const double margin = options.border_margin_m * px;
+      if (p->x() < margin || p->y() < margin || p->x() > images.valid.cols - 1 - margin ||
+          p->y() > images.valid.rows - 1 - margin)
         continue;
 
       // Sub-pixel refinement on the paint around the junction.

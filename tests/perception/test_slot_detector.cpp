@@ -310,8 +310,8 @@ TEST(MarkingPoints, CompactTMarksCountWithoutALongBranch) {
 
 // Thick, short stems at 45 deg (compact Y marks far from the cameras: a 1 m bar, a 0.6 m
 // stem, 0.2 m wide and blurred): thinning turns the stem into a spur that is too short or
-// points the wrong way, so the junction is missed or lands off the corner. The stem search (lines.min_stem_length_m)
-// finds the stem on the paint beside the bar.
+// points the wrong way, so the junction is missed or lands off the corner. The stem search
+// (lines.min_stem_length_m) finds the stem on the paint beside the bar.
 TEST(MarkingLines, StemSearchRecoversThickShortStems) {
   Scene scene{groundImage(31), {}, {}};
   const double px = 1.0 / kMpp;
@@ -336,6 +336,77 @@ TEST(MarkingLines, StemSearchRecoversThickShortStems) {
   ClassicalSlotDetectorOptions no_stem_search;
   no_stem_search.lines.min_stem_length_m = 0.0;
   EXPECT_LT(matched(no_stem_search).first, 3) << "the skeleton alone should miss a stem";
+}
+
+// An L corner whose two lines stop 0.45 m short of it (given segments, as the mask would
+// give them for paint that fades at the corner): beyond max_gap_m (0.35 m), the corner is
+// accepted only when the gaps are faint paint, brighter than the ground on both flanks.
+TEST(MarkingPoints, FaintGapsAtCornersAreBridged) {
+  const double px = 1.0 / kMpp;
+  const Eigen::Vector2d corner(200, 300), right(1, 0), down(0, 1);
+  auto segment = [&](const Eigen::Vector2d& dir) {
+    MarkingLineSegment s;
+    s.p0 = corner + 0.45 * px * dir;
+    s.p1 = corner + 2.0 * px * dir;
+    s.width_px = 0.15 * px;
+    s.relative_contrast = 1.0;
+    s.coverage = 1.0;
+    s.flank_balance = 1.0;
+    return s;
+  };
+  auto pointsAtCorner = [&](bool faint_gap, double max_bridged_gap_m) {
+    cv::Mat image = groundImage(37);
+    for (const Eigen::Vector2d& dir : {right, down}) {
+      paint(image, corner + 0.45 * px * dir, corner + 2.0 * px * dir, 0.15);
+      if (faint_gap) {
+        const Eigen::Vector2d a = corner, b = corner + 0.45 * px * dir;
+        cv::line(image, cv::Point(a.x(), a.y()), cv::Point(b.x(), b.y()), cv::Scalar::all(150),
+                 static_cast<int>(std::lround(0.15 * px)));
+      }
+    }
+    cv::GaussianBlur(image, image, cv::Size(0, 0), 0.8);
+    const ClassicalSlotDetectorOptions options;
+    MarkingPointOptions point_options = options.points;
+    point_options.max_bridged_gap_m = max_bridged_gap_m;
+    const MarkingImages images = extractMarkingImages(image, kMpp, options.lines);
+    int n = 0;
+    for (const MarkingPoint& p :
+         findMarkingPoints({segment(right), segment(down)}, images, kMpp, point_options))
+      n += (p.position_px - corner).norm() < pointTolerancePx(kSize);
+    return n;
+  };
+  const double bridged = MarkingPointOptions().max_bridged_gap_m;
+  EXPECT_EQ(pointsAtCorner(true, bridged), 1);
+  EXPECT_EQ(pointsAtCorner(false, bridged), 0) << "bare ground in the gaps";
+  EXPECT_EQ(pointsAtCorner(true, 0.0), 0) << "without bridging the gaps are too long";
+}
+
+// A junction next to the image border has a branch cut by it: not reported within
+// points.border_margin_m (0.4 m), reported without the margin.
+TEST(MarkingPoints, NoJunctionsAtTheImageBorder) {
+  Scene scene{groundImage(41), {}, {}};
+  const double px = 1.0 / kMpp;
+  const Eigen::Vector2d inside(250, 250), at_border(250, 18);
+  for (const Eigen::Vector2d& c : {inside, at_border}) {
+    paint(scene.image, c - 1.5 * px * Eigen::Vector2d(1, 0), c + 1.5 * px * Eigen::Vector2d(1, 0),
+          0.15);
+    paint(scene.image, c, c + 2.0 * px * Eigen::Vector2d(0, 1), 0.15);
+  }
+  cv::Mat blurred;
+  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  auto pointsNear = [&](const ClassicalSlotDetectorOptions& options, const Eigen::Vector2d& at) {
+    int n = 0;
+    for (const MarkingPoint& p :
+         ClassicalSlotDetector(options).detect(blurred, kMpp).marking_points)
+      n += (p.position_px - at).norm() < pointTolerancePx(kSize);
+    return n;
+  };
+  const ClassicalSlotDetectorOptions defaults;
+  EXPECT_EQ(pointsNear(defaults, inside), 1);
+  EXPECT_EQ(pointsNear(defaults, at_border), 0);
+  ClassicalSlotDetectorOptions no_margin;
+  no_margin.points.border_margin_m = 0.0;
+  EXPECT_EQ(pointsNear(no_margin, at_border), 1) << "the border T should be found without it";
 }
 
 // Two rows facing each other across a 6 m aisle: their entrance points pair at a parallel

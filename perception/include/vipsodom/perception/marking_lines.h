@@ -20,6 +20,9 @@ struct MarkingLineOptions {
   // (illumination invariant) and in absolute grey levels (rejects sensor noise in the dark).
   double min_relative_contrast = 0.10;
   double min_absolute_contrast = 12.0;
+  // Hysteresis: pixels above this fraction of both thresholds count as paint where they are
+  // connected to pixels above the thresholds (faded paint continuing a line); 1 disables.
+  double weak_contrast_factor = 1.0;
   // Stroke width limits for a segment to count as a painted line.
   double min_line_width_m = 0.04;
   double max_line_width_m = 0.32;

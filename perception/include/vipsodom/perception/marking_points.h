@@ -18,6 +18,11 @@ struct MarkingPointOptions {
   // may lie beyond the end by at most max_gap_m (paint junctions are often broken).
   double end_tolerance_m = 0.20;
   double max_gap_m = 0.35;
+  // Longer gaps, up to max_bridged_gap_m, count when the gap is faint paint: at least
+  // min_bridge_ridge_fraction of it brighter than the ground on both flanks (paint that
+  // fades at a corner drops out of the paint mask first). 0 disables.
+  double max_bridged_gap_m = 0.6;
+  double min_bridge_ridge_fraction = 0.7;
   // Lengths (from the junction) that give full confidence to the longest and the shortest
   // branch; shorter branches lower it.
   double full_long_branch_m = 1.5;
@@ -35,6 +40,9 @@ struct MarkingPointOptions {
   // than min_stub_partner_length_m; 0 disables.
   double compact_min_branch_m = 0.3;
   double compact_max_gap_m = 0.06;
+  // Junctions closer than this to the image border are not reported (their branches
+  // towards the border are cut, so the mark's shape is unknown).
+  double border_margin_m = 0.4;
   // Junctions closer than this are one marking point (the most confident is kept).
   double nms_radius_m = 0.30;
   // Half size of the window used for the sub-pixel refit of the two lines.

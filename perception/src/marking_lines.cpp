@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "paint_sampling.h"
 #include "slot_detector_yaml_util.h"
 
 namespace vipsodom::perception {
@@ -203,13 +204,8 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
   int on_paint = 0, samples = 0;
   for (double t = 0.0; t <= seg.length(); t += 1.0, ++samples) {
     bool hit = false;
-    for (double off : {0.0, -1.5, 1.5}) {
-      const Eigen::Vector2d p = seg.p0 + t * new_dir + off * new_normal;
-      const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-      if (x >= 0 && y >= 0 && x < images.mask.cols && y < images.mask.rows &&
-          images.mask.at<uchar>(y, x))
-        hit = true;
-    }
+    for (double off : {0.0, -1.5, 1.5})
+      hit = hit || detail::maskAt(images.mask, seg.p0 + t * new_dir + off * new_normal);
     on_paint += hit;
   }
   seg.coverage = samples > 0 ? static_cast<double>(on_paint) / samples : 0.0;
@@ -222,12 +218,7 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
   // on one flank): a ridge when the smaller rise is at least a third of the larger one.
   int ridge = 0, flank_samples = 0;
   auto grey = [&](const Eigen::Vector2d& p, double& value) {
-    const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-    if (x < 0 || y < 0 || x >= images.gray.cols || y >= images.gray.rows ||
-        !images.valid.at<uchar>(y, x))
-      return false;
-    value = images.gray.at<uchar>(y, x);
-    return true;
+    return detail::greyAt(images.gray, images.valid, p, value);
   };
   // The ends are left out: at a junction a flank lies on the crossing line.
   const double end_skip = std::min(seg.width_px, 0.25 * seg.length());
@@ -242,20 +233,6 @@ bool refitSegment(const MarkingImages& images, double band_px, MarkingLineSegmen
   }
   seg.flank_balance = flank_samples > 0 ? static_cast<double>(ridge) / flank_samples : 0.0;
   return true;
-}
-
-// Length of paint along a ray on the mask: where the last paint pixel lies before more
-// than `max_gap` pixels without paint.
-double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
-                double max_gap, double max_length) {
-  double last = 0.0;
-  for (double t = 0.0; t <= max_length && t - last <= max_gap; t += 1.0) {
-    const Eigen::Vector2d q = origin + t * dir;
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
-    if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) break;
-    if (mask.at<uchar>(y, x)) last = t;
-  }
-  return last;
 }
 
 // Stems that thinning loses or bends: a short, thick stem leaving a line (the stem of a
@@ -277,11 +254,7 @@ std::vector<MarkingLineSegment> findStems(const MarkingImages& images,
   const double min_run = options.min_line_width_m * px;
   const double max_run = 3.0 * options.max_line_width_m * px;
   const double min_stem = options.min_stem_length_m * px;
-  auto paintAt = [&](const Eigen::Vector2d& q) {
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
-    return x >= 0 && y >= 0 && x < images.mask.cols && y < images.mask.rows &&
-           images.mask.at<uchar>(y, x) != 0;
-  };
+  auto paintAt = [&](const Eigen::Vector2d& q) { return detail::maskAt(images.mask, q); };
   for (double side : {1.0, -1.0}) {
     std::vector<std::pair<double, double>> runs;
     double run_start = -1.0;
@@ -304,8 +277,9 @@ std::vector<MarkingLineSegment> findStems(const MarkingImages& images,
       for (int k = 0; k < kRays; ++k) {
         const double angle = (30.0 + 2.0 * k) * M_PI / 180.0;
         const Eigen::Vector2d r = std::cos(angle) * d + side * std::sin(angle) * n;
-        beyond[k] = paintRun(images.mask, origin, r, options.max_line_gap_m * px, 2.0 * px) -
-                    half_width / std::sin(angle);
+        beyond[k] =
+            detail::paintRun(images.mask, origin, r, options.max_line_gap_m * px, 2.0 * px) -
+            half_width / std::sin(angle);
         if (beyond[k] > beyond[best]) best = k;
       }
       if (beyond[best] < min_stem) continue;

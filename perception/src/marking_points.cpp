@@ -4,6 +4,7 @@
 #include <cmath>
 #include <optional>
 
+#include "paint_sampling.h"
 #include "slot_detector_yaml_util.h"
 
 namespace vipsodom::perception {
@@ -116,21 +117,6 @@ Side branchesAt(double t, double len, const Eigen::Vector2d& dir, double end_tol
   return side;
 }
 
-// Length of paint along a ray from `origin` in direction `dir`, on the paint mask: where the
-// last paint pixel lies before more than `max_gap` pixels without paint. Measured on the
-// image, not on the segments, so a branch that thinning left short gets its painted length.
-double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin, const Eigen::Vector2d& dir,
-                double max_gap, double max_length) {
-  double last = 0.0;
-  for (double t = 0.0; t <= max_length && t - last <= max_gap; t += 1.0) {
-    const Eigen::Vector2d q = origin + t * dir;
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
-    if (x < 0 || y < 0 || x >= mask.cols || y >= mask.rows) break;
-    if (mask.at<uchar>(y, x)) last = t;
-  }
-  return last;
-}
-
 // Whether the stretch from `start` along `dir` (length `length`) is faint paint: paint
 // that fades near a corner (worn, or next to a bright area that raises the local ground
 // level) drops out of the mask, but is still a ridge, brighter than the ground on both
@@ -142,10 +128,7 @@ bool faintPaint(const cv::Mat& gray, const cv::Mat& valid, const Eigen::Vector2d
   const Eigen::Vector2d n(-dir.y(), dir.x());
   int ridges = 0, samples = 0;
   auto grey = [&](const Eigen::Vector2d& q, double& v) {
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
-    if (x < 0 || y < 0 || x >= gray.cols || y >= gray.rows || !valid.at<uchar>(y, x)) return false;
-    v = gray.at<uchar>(y, x);
-    return true;
+    return detail::greyAt(gray, valid, q, v);
   };
   for (double t = 0.5; t < length; t += 1.0) {
     const Eigen::Vector2d c = start + t * dir;
@@ -245,9 +228,9 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       if (n == 3 && options.compact_min_branch_m > 0.0) {
         double shortest_run = 1e18;
         for (const Eigen::Vector2d& dir : mp.branch_directions)
-          shortest_run = std::min(
-              shortest_run, paintRun(images.mask, position, dir, options.compact_max_gap_m * px,
-                                     options.full_short_branch_m * px));
+          shortest_run = std::min(shortest_run, detail::paintRun(images.mask, position, dir,
+                                                                 options.compact_max_gap_m * px,
+                                                                 options.full_short_branch_m * px));
         if (shortest_run >= options.compact_min_branch_m * px)
           c_compact = clamp01(shortest_run / (options.full_short_branch_m * px));
       }

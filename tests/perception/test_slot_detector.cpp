@@ -204,6 +204,25 @@ TEST(MarkingLines, RidgeTestKeepsPaintAndRejectsOneSidedEdges) {
   EXPECT_GE(linesNear(406, no_ridge_test), 1) << "the edge should pass without the ridge test";
 }
 
+// Hysteresis on the paint mask (lines.weak_contrast_factor, off by default): a line that
+// fades keeps its faint part where it is connected to the bright part; a faint patch on its
+// own stays out.
+TEST(MarkingLines, HysteresisKeepsFadedPaintConnectedToPaint) {
+  cv::Mat image(kSize, kSize, CV_8UC3, cv::Scalar::all(90));
+  cv::line(image, cv::Point(100, 200), cv::Point(300, 200), cv::Scalar::all(200), 8);
+  cv::line(image, cv::Point(300, 200), cv::Point(400, 200), cv::Scalar::all(101), 8);  // faded
+  cv::line(image, cv::Point(100, 400), cv::Point(300, 400), cv::Scalar::all(101), 8);  // alone
+  MarkingLineOptions options;
+  auto painted = [&](const MarkingLineOptions& o, int x, int y) {
+    return extractMarkingImages(image, kMpp, o).mask.at<uchar>(y, x) != 0;
+  };
+  EXPECT_TRUE(painted(options, 200, 200));
+  EXPECT_FALSE(painted(options, 350, 200)) << "the faded part is below the thresholds";
+  options.weak_contrast_factor = 0.5;
+  EXPECT_TRUE(painted(options, 350, 200));
+  EXPECT_FALSE(painted(options, 200, 400)) << "faint paint not connected to paint";
+}
+
 // T marks with short stubs (the separators painted only 0.28 m into the slot): the stubs
 // thin to skeletons shorter than the minimum segment; with min_stub_length_m (default
 // 0.15 m) below it they are kept as stubs and pair with the long entrance line.
@@ -619,14 +638,12 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
   ASSERT_GE(frames, 5);
   std::cout << "simulated BEV frames:\n" << metrics.report();
   EXPECT_GE(metrics.pointPrecision(), 0.95) << metrics.report();
-  // Issue 5 asks for recall >= 0.90 on simulated frames; the classical detector measures
-  // 0.854 here (2026-12-16, session 4: 76 of 89 points, precision 0.987; slots 0.773 /
-  // 0.797). With the labels of session 3 (every unhidden corner, 95 points) it is 0.800
-  // (was 0.758 before the compact-T check). The misses: short, thick stems whose skeleton
-  // spur points the wrong way (the junction lands > 10 px off or is not found), marks cut
-  // by the image border or half hidden by a car. This bound is a regression guard below
-  // the measured value, NOT the target.
-  EXPECT_GE(metrics.pointRecall(), 0.82) << metrics.report();
+  // Issue 5's targets on simulated frames (precision >= 0.95, recall >= 0.90) are met:
+  // measured 1.000 / 0.944 (2026-12-16, session 4: 84 of 89 points; slots 0.789 / 0.875).
+  // With session 3's labels (every unhidden corner, also those whose separating line is
+  // under a car: 95 points) recall is 0.884; it was 0.758 before the compact-T check, the
+  // stem search and the gap bridging. Left: marks cut by the image border or half hidden.
+  EXPECT_GE(metrics.pointRecall(), 0.90) << metrics.report();
 }
 
 // --- real images ---------------------------------------------------------------------------
@@ -650,15 +667,16 @@ TEST(ClassicalSlotDetector, RealPs2Sample) {
                 pointTolerancePx(image.cols));
   }
   std::cout << "PS2.0 sample (20 real images):\n" << metrics.report();
-  // Measured with the defaults (2026-12-16, session 4): point precision 0.842, recall 0.653
-  // (32 of 38 detections correct, 49 labelled); slots 0.800 / 0.429. The issue's precision
-  // target (0.80) is asserted; its recall target (0.70) is NOT reached by the classical
-  // detector (the misses are faint far-field lines and corners whose lines stop short, no
-  // candidate junction at all), so recall and the slot figures are regression guards.
+  // Measured with the defaults (2026-12-16, session 4): point precision 0.850, recall 0.694
+  // (34 of 40 detections correct, 49 labelled); slots 0.889 / 0.571. The issue's precision
+  // target (0.80) is asserted; its recall target (0.70, i.e. 35 of 49) is NOT reached: the
+  // misses are faint, blurred far-field lines and lines in shadow that leave no candidate
+  // junction (lines.weak_contrast_factor 0.6 finds 38 but precision falls to 0.79), so
+  // recall and the slot figures are regression guards.
   EXPECT_GE(metrics.pointPrecision(), 0.80) << metrics.report();
-  EXPECT_GE(metrics.pointRecall(), 0.63) << metrics.report();
-  EXPECT_GE(metrics.slotPrecision(), 0.75) << metrics.report();
-  EXPECT_GE(metrics.slotRecall(), 0.35) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.67) << metrics.report();
+  EXPECT_GE(metrics.slotPrecision(), 0.80) << metrics.report();
+  EXPECT_GE(metrics.slotRecall(), 0.50) << metrics.report();
   EXPECT_LT(metrics.meanPointErrorPx(), 2.0) << metrics.report();
 }
 

@@ -1,0 +1,45 @@
+// Nearest-pixel samples of the marking images along rays, shared by the line and the
+// junction stages of the classical slot detector (internal header).
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <opencv2/core.hpp>
+
+namespace vipsodom::perception::detail {
+
+inline bool pixelOf(const cv::Mat& image, const Eigen::Vector2d& q, int& x, int& y) {
+  x = static_cast<int>(std::lround(q.x()));
+  y = static_cast<int>(std::lround(q.y()));
+  return x >= 0 && y >= 0 && x < image.cols && y < image.rows;
+}
+
+// Whether the CV_8U mask is set at the pixel nearest to q (false outside the image).
+inline bool maskAt(const cv::Mat& mask, const Eigen::Vector2d& q) {
+  int x, y;
+  return pixelOf(mask, q, x, y) && mask.at<uchar>(y, x) != 0;
+}
+
+// The grey level at the pixel nearest to q, where it has image content.
+inline bool greyAt(const cv::Mat& gray, const cv::Mat& valid, const Eigen::Vector2d& q,
+                   double& value) {
+  int x, y;
+  if (!pixelOf(gray, q, x, y) || !valid.at<uchar>(y, x)) return false;
+  value = gray.at<uchar>(y, x);
+  return true;
+}
+
+// Length of paint along a ray from `origin` in direction `dir` on the mask: where the last
+// paint pixel lies before more than `max_gap` pixels without paint (or the image ends).
+inline double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin,
+                       const Eigen::Vector2d& dir, double max_gap, double max_length) {
+  double last = 0.0;
+  for (double t = 0.0; t <= max_length && t - last <= max_gap; t += 1.0) {
+    int x, y;
+    if (!pixelOf(mask, origin + t * dir, x, y)) break;
+    if (mask.at<uchar>(y, x)) last = t;
+  }
+  return last;
+}
+
+}  // namespace vipsodom::perception::detail

@@ -34,8 +34,8 @@ EkfConfig EkfConfig::fromYaml(const YAML::Node& node, const std::string& context
       node, context,
       {"imu_noise_scale", "wss_sigma", "nhc", "nhc_lateral_sigma", "nhc_vertical_sigma", "zupt",
        "zupt_sigma", "zupt_max_gyro", "zupt_max_accel", "zupt_window_s", "dropout_bound", "zaru",
-       "gate_probability", "accel_bias_prior_sigma", "gyro_bias_prior_sigma", "max_accel_bias",
-       "max_gyro_bias", "max_speed"});
+       "zaru_bias_only", "gate_probability", "accel_bias_prior_sigma", "gyro_bias_prior_sigma",
+       "max_accel_bias", "max_gyro_bias", "max_speed"});
   using yaml_values::readBool;
   using yaml_values::readDouble;
   readDouble(node, "imu_noise_scale", context, &c.imu_noise_scale);
@@ -50,6 +50,7 @@ EkfConfig EkfConfig::fromYaml(const YAML::Node& node, const std::string& context
   readDouble(node, "zupt_window_s", context, &c.zupt_window_s);
   readBool(node, "dropout_bound", context, &c.dropout_bound);
   readBool(node, "zaru", context, &c.zaru);
+  readBool(node, "zaru_bias_only", context, &c.zaru_bias_only);
   readDouble(node, "gate_probability", context, &c.gate_probability);
   readDouble(node, "accel_bias_prior_sigma", context, &c.accel_bias_prior_sigma);
   readDouble(node, "gyro_bias_prior_sigma", context, &c.gyro_bias_prior_sigma);
@@ -226,10 +227,15 @@ class ErrorStateFilter {
       if (config_.zaru) {
         // Zero angular rate: the gyro reads its bias plus white noise (per-sample variance
         // density² · rate). The only source of the yaw-rate bias besides turning at speed.
+        // It corrects the gyro bias only (a consider update): the 100 Hz samples are
+        // treated as independent, so the bias-position cross-covariance built up over a
+        // run would otherwise move the standing car's position with every noisy sample.
         Eigen::Matrix<double, 3, 15> Hb = Eigen::Matrix<double, 3, 15>::Zero();
         Hb.block<3, 3>(0, kBg) = Matrix3d::Identity();
         const Vector3d rb = m.gyro - bg_;
-        if (update<3>(rb, Hb, Matrix3d::Identity() * var_gyro_sample_)) ++stats_zaru_;
+        if (update<3>(rb, Hb, Matrix3d::Identity() * var_gyro_sample_,
+                      config_.zaru_bias_only ? kBg : -1))
+          ++stats_zaru_;
       }
       return;
     }
@@ -384,8 +390,11 @@ class ErrorStateFilter {
   }
 
   template <int M>
+  // `only_block` >= 0 makes it a consider (Schmidt-Kalman) update: the gain is zero outside
+  // the 3-state block starting there, so the other states are not corrected. The Joseph
+  // form below is the covariance for any gain, so P stays consistent.
   bool update(const Eigen::Matrix<double, M, 1>& r, const Eigen::Matrix<double, M, 15>& H,
-              const Eigen::Matrix<double, M, M>& R) {
+              const Eigen::Matrix<double, M, M>& R, int only_block = -1) {
     const Eigen::Matrix<double, 15, M> PHt = P_ * H.transpose();
     const Eigen::Matrix<double, M, M> S = H * PHt + R;
     if (!r.allFinite() || !S.allFinite()) throw Divergence{"non-finite measurement or covariance"};
@@ -396,7 +405,12 @@ class ErrorStateFilter {
       ++stats_gated_;
       return false;
     }
-    const Eigen::Matrix<double, 15, M> K = S_ldlt.solve(PHt.transpose()).transpose();
+    Eigen::Matrix<double, 15, M> K = S_ldlt.solve(PHt.transpose()).transpose();
+    if (only_block >= 0) {
+      const Eigen::Matrix<double, 3, M> kept = K.template block<3, M>(only_block, 0);
+      K.setZero();
+      K.template block<3, M>(only_block, 0) = kept;
+    }
     const Vec15 dx = K * r;
     const Mat15 IKH = Mat15::Identity() - K * H;
     P_ = IKH * P_ * IKH.transpose() + K * R * K.transpose();

@@ -131,6 +131,27 @@ TEST(EkfEstimator, NonHolonomicConstraintMakesTheDifferenceOnTheRound) {
   EXPECT_GT(without.eval.ate.rmse, 5.0 * with.eval.ate.rmse);
 }
 
+// At the final stop of lot2/round (seed 1) the car stands still for the last 2 s. The
+// zero-angular-rate update, applied with every 100 Hz sample, used to move the position
+// through the bias-position cross-covariance (±6 cm at 20 Hz); as a consider update on the
+// gyro bias only it leaves the standing car in place.
+TEST(EkfEstimator, StandingCarStaysInPlace) {
+  const Simulation& sim = ekfSim("lot2", "round", 1, false);
+  auto spanOfLastPoses = [&](const EkfConfig& config) {
+    const EkfRun run = runEkf(sim, config);
+    EXPECT_FALSE(run.out.failed) << run.out.failure_reason;
+    const auto& trajectory = run.out.trajectory;
+    double longest_step = 0.0;
+    for (size_t k = trajectory.size() - 40; k + 1 < trajectory.size(); ++k)
+      longest_step = std::max(longest_step, (trajectory[k + 1].p - trajectory[k].p).norm());
+    return longest_step;
+  };
+  EXPECT_LT(spanOfLastPoses(EkfConfig()), 0.005);
+  EkfConfig full_update;
+  full_update.zaru_bias_only = false;
+  EXPECT_GT(spanOfLastPoses(full_update), 0.02) << "the full ZARU update should make it jitter";
+}
+
 TEST(EkfEstimator, MovingStartRunsFromTheFirstWheelWindow) {
   const Simulation& sim = ekfSim("lot1", "round", 1, false);
   datasets::Dataset d = sim.dataset;

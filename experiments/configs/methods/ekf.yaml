@@ -30,6 +30,10 @@ ekf:
   # With each ZUPT a zero-angular-rate update (gyro reads its bias): without it the yaw-rate
   # bias is observable only in turns at speed.
   zaru: true
+  # The ZARU corrects the gyro bias only (a consider update): the 100 Hz samples are treated
+  # as independent, and a full update moves a standing car through the bias-position
+  # cross-covariance.
+  zaru_bias_only: true
   # A zero reading that is not a stop (creeping below calib.yaml wheel.min_speed) bounds
   # |speed| < min_speed.
   dropout_bound: true

@@ -18,6 +18,7 @@
 //   NHC      0 = e_yᵀ (…), 0 = e_zᵀ (…)  (no side slip, no jump)      σ = ekf.nhc_*_sigma
 //   ZUPT     when the wheel reads 0 and the IMU is still: v_w_b = 0    σ = ekf.zupt_sigma
 //   ZARU     with each ZUPT: gyro reading = b_g     σ = gyro noise density · √(IMU rate)
+//            (by default a consider update: only b_g is corrected, ekf.zaru_bias_only)
 // A zero reading that fails the ZUPT test (a dropout below calib.wheel.min_speed while still
 // rolling) only bounds the speed (|s| < min_speed, ekf.dropout_bound) and keeps the NHC. Any
 // update whose normalized innovation fails the χ² gate is skipped.
@@ -57,6 +58,8 @@ struct EkfConfig {
   // With every ZUPT also a zero-angular-rate update (gyro reading = b_g): the yaw-rate bias
   // is otherwise observable only in turns at speed.
   bool zaru = true;
+  // The ZARU corrects only the gyro bias (consider update), not the states correlated with it.
+  bool zaru_bias_only = true;
   // A zero reading that is not a standstill bounds the speed: |s| < calib.wheel.min_speed,
   // applied as a WSS update onto the bound when the estimate leaves it.
   bool dropout_bound = true;

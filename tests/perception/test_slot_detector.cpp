@@ -171,6 +171,15 @@ SlotDetectionResult detectScene(const Scene& scene) {
   return ClassicalSlotDetector().detect(blurred, kMpp);
 }
 
+// Marking points the detector reports within the matching tolerance of `at`.
+int pointsDetectedNear(const cv::Mat& image, const ClassicalSlotDetectorOptions& options,
+                       const Eigen::Vector2d& at) {
+  int n = 0;
+  for (const MarkingPoint& p : ClassicalSlotDetector(options).detect(image, kMpp).marking_points)
+    n += (p.position_px - at).norm() < pointTolerancePx(kSize);
+  return n;
+}
+
 // A painted line is a ridge (ground on both sides); the border of a bright area (a kerb, a
 // sunlit patch) passes the top-hat on its bright side but is an edge, and must not become
 // a marking line. Without the ridge test it does: the test can fail.
@@ -312,19 +321,13 @@ TEST(MarkingPoints, CompactTMarksCountWithoutALongBranch) {
   scene.truth.marking_points_px.push_back(t_mark);
   cv::Mat blurred;
   cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
-  auto pointsNear = [&](const ClassicalSlotDetectorOptions& options, const Eigen::Vector2d& at) {
-    int n = 0;
-    for (const MarkingPoint& p :
-         ClassicalSlotDetector(options).detect(blurred, kMpp).marking_points)
-      n += (p.position_px - at).norm() < pointTolerancePx(kSize);
-    return n;
-  };
   const ClassicalSlotDetectorOptions defaults;
-  EXPECT_EQ(pointsNear(defaults, t_mark), 1);
-  EXPECT_EQ(pointsNear(defaults, l_mark), 0) << "a short L is not a compact T";
+  EXPECT_EQ(pointsDetectedNear(blurred, defaults, t_mark), 1);
+  EXPECT_EQ(pointsDetectedNear(blurred, defaults, l_mark), 0) << "a short L is not a compact T";
   ClassicalSlotDetectorOptions no_compact;
   no_compact.points.compact_min_branch_m = 0.0;
-  EXPECT_EQ(pointsNear(no_compact, t_mark), 0) << "without the check the T should be too weak";
+  EXPECT_EQ(pointsDetectedNear(blurred, no_compact, t_mark), 0)
+      << "without the check the T should be too weak";
 }
 
 // Thick, short stems at 45 deg (compact Y marks far from the cameras: a 1 m bar, a 0.6 m
@@ -413,19 +416,13 @@ TEST(MarkingPoints, NoJunctionsAtTheImageBorder) {
   }
   cv::Mat blurred;
   cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
-  auto pointsNear = [&](const ClassicalSlotDetectorOptions& options, const Eigen::Vector2d& at) {
-    int n = 0;
-    for (const MarkingPoint& p :
-         ClassicalSlotDetector(options).detect(blurred, kMpp).marking_points)
-      n += (p.position_px - at).norm() < pointTolerancePx(kSize);
-    return n;
-  };
   const ClassicalSlotDetectorOptions defaults;
-  EXPECT_EQ(pointsNear(defaults, inside), 1);
-  EXPECT_EQ(pointsNear(defaults, at_border), 0);
+  EXPECT_EQ(pointsDetectedNear(blurred, defaults, inside), 1);
+  EXPECT_EQ(pointsDetectedNear(blurred, defaults, at_border), 0);
   ClassicalSlotDetectorOptions no_margin;
   no_margin.points.border_margin_m = 0.0;
-  EXPECT_EQ(pointsNear(no_margin, at_border), 1) << "the border T should be found without it";
+  EXPECT_EQ(pointsDetectedNear(blurred, no_margin, at_border), 1)
+      << "the border T should be found without it";
 }
 
 // Two rows facing each other across a 6 m aisle: their entrance points pair at a parallel

@@ -72,6 +72,21 @@ struct WorkingSegment {
 };
 
 // Merges collinear, overlapping or nearly touching pieces (Hough returns many per stroke).
+// Whether the segment s0-s1 lies on the line of m0-m1 (direction within max_angle_rad, both
+// ends within max_offset_px of it) and overlaps it or comes within max_gap_px of its ends.
+bool collinearAndClose(const Eigen::Vector2d& m0, const Eigen::Vector2d& m1,
+                       const Eigen::Vector2d& s0, const Eigen::Vector2d& s1, double max_angle_rad,
+                       double max_offset_px, double max_gap_px) {
+  const Eigen::Vector2d dm = (m1 - m0).normalized();
+  const Eigen::Vector2d ds = (s1 - s0).normalized();
+  if (std::abs(dm.x() * ds.y() - dm.y() * ds.x()) > std::sin(max_angle_rad)) return false;
+  const Eigen::Vector2d nm(-dm.y(), dm.x());
+  if (std::abs(nm.dot(s0 - m0)) > max_offset_px || std::abs(nm.dot(s1 - m0)) > max_offset_px)
+    return false;
+  const double t0 = dm.dot(s0 - m0), t1 = dm.dot(s1 - m0);
+  return std::min(t0, t1) <= (m1 - m0).norm() + max_gap_px && std::max(t0, t1) >= -max_gap_px;
+}
+
 std::vector<WorkingSegment> mergeCollinear(std::vector<WorkingSegment> segments,
                                            double max_angle_rad, double max_offset_px,
                                            double max_gap_px) {
@@ -84,17 +99,10 @@ std::vector<WorkingSegment> mergeCollinear(std::vector<WorkingSegment> segments,
     for (const WorkingSegment& s : segments) {
       bool absorbed = false;
       for (WorkingSegment& m : out) {
+        if (!collinearAndClose(m.p0, m.p1, s.p0, s.p1, max_angle_rad, max_offset_px, max_gap_px))
+          continue;
         const Eigen::Vector2d dm = (m.p1 - m.p0).normalized();
         const Eigen::Vector2d ds = (s.p1 - s.p0).normalized();
-        if (std::abs(dm.x() * ds.y() - dm.y() * ds.x()) > std::sin(max_angle_rad)) continue;
-        const Eigen::Vector2d nm(-dm.y(), dm.x());
-        if (std::abs(nm.dot(s.p0 - m.p0)) > max_offset_px ||
-            std::abs(nm.dot(s.p1 - m.p0)) > max_offset_px)
-          continue;
-        const double m_len = (m.p1 - m.p0).norm();
-        const double t0 = dm.dot(s.p0 - m.p0), t1 = dm.dot(s.p1 - m.p0);
-        const double lo = std::min(t0, t1), hi = std::max(t0, t1);
-        if (lo > m_len + max_gap_px || hi < -max_gap_px) continue;
         // Weighted line through both: direction from the heavier one, offset averaged.
         const double w = m.weight + s.weight;
         const Eigen::Vector2d centre_s = 0.5 * (s.p0 + s.p1);
@@ -254,14 +262,14 @@ std::vector<MarkingLineSegment> findStems(const MarkingImages& images,
   const double min_run = options.min_line_width_m * px;
   const double max_run = 3.0 * options.max_line_width_m * px;
   const double min_stem = options.min_stem_length_m * px;
-  auto paintAt = [&](const Eigen::Vector2d& q) { return detail::maskAt(images.mask, q); };
   for (double side : {1.0, -1.0}) {
     std::vector<std::pair<double, double>> runs;
     double run_start = -1.0;
     for (double t = 0.0; t <= len + 1.0; t += 1.0) {
       const Eigen::Vector2d c = line.p0 + std::min(t, len) * d;
-      const bool present = t <= len && paintAt(c + side * (half_width + 2.0) * n) &&
-                           paintAt(c + side * (half_width + 4.0) * n);
+      const bool present = t <= len &&
+                           detail::maskAt(images.mask, c + side * (half_width + 2.0) * n) &&
+                           detail::maskAt(images.mask, c + side * (half_width + 4.0) * n);
       if (present && run_start < 0.0) run_start = t;
       if (!present && run_start >= 0.0) {
         runs.emplace_back(run_start, t - 1.0);
@@ -453,18 +461,12 @@ std::vector<MarkingLineSegment> extractMarkingLines(const MarkingImages& images,
       for (MarkingLineSegment& stem : findStems(images, segments[k], px, options, band)) {
         if (!passes(stem)) continue;
         // A stem that is already a segment (same line, overlapping) adds nothing.
-        bool known = false;
-        for (size_t m = 0; m < segments.size() && !known; ++m) {
-          const MarkingLineSegment& o = segments[m];
-          const Eigen::Vector2d od = o.direction(), on(-od.y(), od.x());
-          const double sin_angle =
-              std::abs(od.x() * stem.direction().y() - od.y() * stem.direction().x());
-          const double t0 = od.dot(stem.p0 - o.p0), t1 = od.dot(stem.p1 - o.p0);
-          known =
-              sin_angle < std::sin(options.merge_angle_deg * CV_PI / 180.0) &&
-              std::abs(on.dot(0.5 * (stem.p0 + stem.p1) - o.p0)) < options.merge_offset_m * px &&
-              std::max(t0, t1) > 0.0 && std::min(t0, t1) < o.length();
-        }
+        const bool known =
+            std::any_of(segments.begin(), segments.end(), [&](const MarkingLineSegment& o) {
+              return collinearAndClose(o.p0, o.p1, stem.p0, stem.p1,
+                                       options.merge_angle_deg * CV_PI / 180.0,
+                                       options.merge_offset_m * px, 0.0);
+            });
         if (known) continue;
         stem.is_stub = stem.length() < min_full_len;
         segments.push_back(stem);

@@ -172,16 +172,6 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       const Side sa = branchesAt(ta, a.length(), la.dir, options.end_tolerance_m * px, gap_limit);
       const Side sb = branchesAt(tb, b.length(), lb.dir, options.end_tolerance_m * px, gap_limit);
       if (!sa.ok || !sb.ok) continue;
-      auto gapBridged = [&](const MarkingLineSegment& s, const Line& l, double t,
-                            const MarkingLineSegment& other) {
-        const double beyond = std::max(-t, t - s.length());
-        if (beyond <= options.max_gap_m * px) return true;
-        const Eigen::Vector2d end = t < 0 ? s.p0 : s.p1;
-        const Eigen::Vector2d dir = t < 0 ? Eigen::Vector2d(-l.dir) : l.dir;
-        return faintPaint(images.gray, images.valid, end, dir, beyond - 0.5 * other.width_px,
-                          0.5 * s.width_px + 2.0, options.min_bridge_ridge_fraction);
-      };
-      if (!gapBridged(a, la, ta, b) || !gapBridged(b, lb, tb, a)) continue;
       const int xi = static_cast<int>(std::lround(p->x())),
                 yi = static_cast<int>(std::lround(p->y()));
       if (xi < 0 || yi < 0 || xi >= images.valid.cols || yi >= images.valid.rows ||
@@ -193,6 +183,16 @@ std::vector<MarkingPoint> findMarkingPoints(const std::vector<MarkingLineSegment
       if (p->x() < margin || p->y() < margin || p->x() > images.valid.cols - 1 - margin ||
           p->y() > images.valid.rows - 1 - margin)
         continue;
+      auto gapBridged = [&](const MarkingLineSegment& s, const Line& l, double t,
+                            const MarkingLineSegment& other) {
+        const double beyond = std::max(-t, t - s.length());
+        if (beyond <= options.max_gap_m * px) return true;
+        const Eigen::Vector2d end = t < 0 ? s.p0 : s.p1;
+        const Eigen::Vector2d dir = t < 0 ? Eigen::Vector2d(-l.dir) : l.dir;
+        return faintPaint(images.gray, images.valid, end, dir, beyond - 0.5 * other.width_px,
+                          0.5 * s.width_px + 2.0, options.min_bridge_ridge_fraction);
+      };
+      if (!gapBridged(a, la, ta, b) || !gapBridged(b, lb, tb, a)) continue;
 
       // Sub-pixel refinement on the paint around the junction.
       Eigen::Vector2d position = *p;

@@ -140,6 +140,7 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
   const double max_branch_cos = std::cos(options.min_slot_angle_deg * deg);
   const double right_sin = std::sin(options.right_angle_tolerance_deg * deg);
   const double min_agreement = std::cos(options.max_depth_disagreement_deg * deg);
+  const double min_entrance_cos = std::cos(options.entrance_branch_tolerance_deg * deg);
   std::vector<SlotDetection> candidates;
   std::vector<std::pair<size_t, size_t>> candidate_points;
   for (size_t i = 0; i < points.size(); ++i) {
@@ -184,10 +185,9 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
       // points (the bar of a T, the arm of an L). A pair without it is two unrelated
       // junctions (a kerb corner and a slot corner, points of two different rows).
       if (options.entrance_branch_tolerance_deg > 0.0) {
-        const double min_cos = std::cos(options.entrance_branch_tolerance_deg * deg);
         auto alongEntrance = [&](const MarkingPoint& p) {
           for (const Eigen::Vector2d& d : p.branch_directions)
-            if (std::abs(d.dot(e)) >= min_cos) return true;
+            if (std::abs(d.dot(e)) >= min_entrance_cos) return true;
           return false;
         };
         if (!alongEntrance(points[i]) || !alongEntrance(points[j])) continue;

@@ -137,7 +137,7 @@ TEST(EkfEstimator, NonHolonomicConstraintMakesTheDifferenceOnTheRound) {
 // gyro bias only it leaves the standing car in place.
 TEST(EkfEstimator, StandingCarStaysInPlace) {
   const Simulation& sim = ekfSim("lot2", "round", 1, false);
-  auto spanOfLastPoses = [&](const EkfConfig& config) {
+  auto longestStepWhileStanding = [&](const EkfConfig& config) {
     const EkfRun run = runEkf(sim, config);
     EXPECT_FALSE(run.out.failed) << run.out.failure_reason;
     const auto& trajectory = run.out.trajectory;
@@ -146,10 +146,11 @@ TEST(EkfEstimator, StandingCarStaysInPlace) {
       longest_step = std::max(longest_step, (trajectory[k + 1].p - trajectory[k].p).norm());
     return longest_step;
   };
-  EXPECT_LT(spanOfLastPoses(EkfConfig()), 0.005);
+  EXPECT_LT(longestStepWhileStanding(EkfConfig()), 0.005);
   EkfConfig full_update;
   full_update.zaru_bias_only = false;
-  EXPECT_GT(spanOfLastPoses(full_update), 0.02) << "the full ZARU update should make it jitter";
+  EXPECT_GT(longestStepWhileStanding(full_update), 0.02)
+      << "the full ZARU update should make it jitter";
 }
 
 TEST(EkfEstimator, MovingStartRunsFromTheFirstWheelWindow) {

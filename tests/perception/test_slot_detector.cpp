@@ -165,10 +165,15 @@ void drawCar(cv::Mat& img, const std::vector<cv::Point>& footprint, std::uint64_
   texture.copyTo(img, mask);
 }
 
-SlotDetectionResult detectScene(const Scene& scene) {
+// A drawn scene blurred like a BEV image (the IPM's interpolation softens the paint edges).
+cv::Mat blurredLikeBev(const cv::Mat& image, double sigma_px = 0.8) {
   cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
-  return ClassicalSlotDetector().detect(blurred, kMpp);
+  cv::GaussianBlur(image, blurred, cv::Size(0, 0), sigma_px);
+  return blurred;
+}
+
+SlotDetectionResult detectScene(const Scene& scene) {
+  return ClassicalSlotDetector().detect(blurredLikeBev(scene.image), kMpp);
 }
 
 // Marking points the detector reports within the matching tolerance of `at`.
@@ -192,7 +197,7 @@ TEST(MarkingLines, RidgeTestKeepsPaintAndRejectsOneSidedEdges) {
   // strip stand out against the lighter surface, so it passes the top-hat threshold.
   cv::rectangle(image, cv::Rect(80, 400, 420, 13), cv::Scalar::all(205), cv::FILLED);
   cv::rectangle(image, cv::Rect(80, 413, 420, 120), cv::Scalar::all(178), cv::FILLED);
-  cv::GaussianBlur(image, image, cv::Size(0, 0), 0.8);
+  image = blurredLikeBev(image);
   MarkingLineOptions options;
   const MarkingImages stages = extractMarkingImages(image, kMpp, options);
   auto linesNear = [&](double y, const MarkingLineOptions& o) {
@@ -245,8 +250,7 @@ TEST(MarkingPoints, ShortStubsJoinLongLinesOnlyWhenEnabled) {
     paint(scene.image, c, c + 0.28 * px * into, 0.15);
     scene.truth.marking_points_px.push_back(c);
   }
-  cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  const cv::Mat blurred = blurredLikeBev(scene.image);
   auto matched = [&](const ClassicalSlotDetectorOptions& options) {
     DetectionMetrics metrics;
     metrics.add(ClassicalSlotDetector(options).detect(blurred, kMpp), scene.truth,
@@ -269,7 +273,7 @@ TEST(MarkingPoints, StubsPairOnlyWithLongLines) {
   const Eigen::Vector2d corner(200, 300);
   paint(image, corner, corner + Eigen::Vector2d(1.5 * px, 0), 0.15);
   paint(image, corner, corner + Eigen::Vector2d(0, 0.6 * px), 0.15);
-  cv::GaussianBlur(image, image, cv::Size(0, 0), 0.8);
+  image = blurredLikeBev(image);
   const ClassicalSlotDetectorOptions options;
   const MarkingImages images = extractMarkingImages(image, kMpp, options.lines);
   auto segment = [&](const Eigen::Vector2d& end, double length_m, bool stub) {
@@ -319,8 +323,7 @@ TEST(MarkingPoints, CompactTMarksCountWithoutALongBranch) {
   paint(scene.image, l_mark, l_mark + 0.45 * px * along, 0.15);
   paint(scene.image, l_mark, l_mark + 0.6 * px * into, 0.15);
   scene.truth.marking_points_px.push_back(t_mark);
-  cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  const cv::Mat blurred = blurredLikeBev(scene.image);
   const ClassicalSlotDetectorOptions defaults;
   EXPECT_EQ(pointsDetectedNear(blurred, defaults, t_mark), 1);
   EXPECT_EQ(pointsDetectedNear(blurred, defaults, l_mark), 0) << "a short L is not a compact T";
@@ -344,8 +347,7 @@ TEST(MarkingLines, StemSearchRecoversThickShortStems) {
     paint(scene.image, c, c + 0.6 * px * stem_dir, 0.2);
     scene.truth.marking_points_px.push_back(c);
   }
-  cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 2.0);
+  const cv::Mat blurred = blurredLikeBev(scene.image, 2.0);
   auto matched = [&](const ClassicalSlotDetectorOptions& options) {
     DetectionMetrics metrics;
     metrics.add(ClassicalSlotDetector(options).detect(blurred, kMpp), scene.truth,
@@ -386,7 +388,7 @@ TEST(MarkingPoints, FaintGapsAtCornersAreBridged) {
                  static_cast<int>(std::lround(0.15 * px)));
       }
     }
-    cv::GaussianBlur(image, image, cv::Size(0, 0), 0.8);
+    image = blurredLikeBev(image);
     const ClassicalSlotDetectorOptions options;
     MarkingPointOptions point_options = options.points;
     point_options.max_bridged_gap_m = max_bridged_gap_m;
@@ -414,8 +416,7 @@ TEST(MarkingPoints, NoJunctionsAtTheImageBorder) {
           0.15);
     paint(scene.image, c, c + 2.0 * px * Eigen::Vector2d(0, 1), 0.15);
   }
-  cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  const cv::Mat blurred = blurredLikeBev(scene.image);
   const ClassicalSlotDetectorOptions defaults;
   EXPECT_EQ(pointsDetectedNear(blurred, defaults, inside), 1);
   EXPECT_EQ(pointsDetectedNear(blurred, defaults, at_border), 0);
@@ -433,8 +434,7 @@ TEST(ClassicalSlotDetector, NoParallelSlotAcrossAnAisle) {
   const double px = 1.0 / kMpp;
   drawRow(scene, {40, 130}, {1, 0}, {0, -1}, 2.5, 2.5, 3);
   drawRow(scene, {40, 130 + 6.0 * px}, {1, 0}, {0, 1}, 2.5, 2.5, 3);
-  cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  const cv::Mat blurred = blurredLikeBev(scene.image);
   auto slotsAcross = [&](const ClassicalSlotDetectorOptions& options) {
     int n = 0;
     for (const SlotDetection& s : ClassicalSlotDetector(options).detect(blurred, kMpp).slots)
@@ -545,8 +545,7 @@ TEST(ClassicalSlotDetector, ThirdPointSuppressesLongPairs) {
   drawRow(scene, {80, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 2);
   ClassicalSlotDetectorOptions options;
   options.slots.parallel_min_entrance_m = 4.0;
-  cv::Mat blurred;
-  cv::GaussianBlur(scene.image, blurred, cv::Size(0, 0), 0.8);
+  const cv::Mat blurred = blurredLikeBev(scene.image);
   const auto result = ClassicalSlotDetector(options).detect(blurred, kMpp);
   ASSERT_EQ(result.marking_points.size(), 3u);
   EXPECT_EQ(result.slots.size(), 2u);

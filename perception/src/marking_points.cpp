@@ -120,24 +120,11 @@ Side branchesAt(double t, double len, const Eigen::Vector2d& dir, double end_tol
 // Whether the stretch from `start` along `dir` (length `length`) is faint paint: paint
 // that fades near a corner (worn, or next to a bright area that raises the local ground
 // level) drops out of the mask, but is still a ridge, brighter than the ground on both
-// flanks at `flank` from the centre. True when at least `min_fraction` of the 1 px steps
-// are ridges.
+// flanks at `flank` from the centre (at least `min_fraction` of the 1 px steps).
 bool faintPaint(const cv::Mat& gray, const cv::Mat& valid, const Eigen::Vector2d& start,
                 const Eigen::Vector2d& dir, double length, double flank, double min_fraction) {
-  if (length <= 0.0) return true;
-  const Eigen::Vector2d n(-dir.y(), dir.x());
-  int ridges = 0, samples = 0;
-  auto grey = [&](const Eigen::Vector2d& q, double& v) {
-    return detail::greyAt(gray, valid, q, v);
-  };
-  for (double t = 0.5; t < length; t += 1.0) {
-    const Eigen::Vector2d c = start + t * dir;
-    double vc, vl, vr;
-    ++samples;
-    if (!grey(c, vc) || !grey(c + flank * n, vl) || !grey(c - flank * n, vr)) continue;
-    ridges += vc > vl + 2.0 && vc > vr + 2.0;
-  }
-  return samples > 0 && ridges >= min_fraction * samples;
+  return length <= 0.0 ||
+         detail::ridgeFraction(gray, valid, start, dir, length, flank) >= min_fraction;
 }
 
 }  // namespace

@@ -42,4 +42,26 @@ inline double paintRun(const cv::Mat& mask, const Eigen::Vector2d& origin,
   return last;
 }
 
+// Fraction of the 1 px steps from `start` along `dir` (length `length`) where the grey image
+// is a ridge: brighter by more than 2 grey levels than both flanks at `flank` from the
+// centre. Faint paint is still a ridge where it has dropped out of the paint mask. Steps
+// without image content (at the centre or a flank) count as no ridge; 1 for length <= 0,
+// 0 for a stretch shorter than one step.
+inline double ridgeFraction(const cv::Mat& gray, const cv::Mat& valid, const Eigen::Vector2d& start,
+                            const Eigen::Vector2d& dir, double length, double flank) {
+  if (length <= 0.0) return 1.0;
+  const Eigen::Vector2d n(-dir.y(), dir.x());
+  int ridges = 0, samples = 0;
+  for (double t = 0.5; t < length; t += 1.0) {
+    const Eigen::Vector2d c = start + t * dir;
+    double vc, vl, vr;
+    ++samples;
+    if (!greyAt(gray, valid, c, vc) || !greyAt(gray, valid, c + flank * n, vl) ||
+        !greyAt(gray, valid, c - flank * n, vr))
+      continue;
+    ridges += vc > vl + 2.0 && vc > vr + 2.0;
+  }
+  return samples > 0 ? static_cast<double>(ridges) / samples : 0.0;
+}
+
 }  // namespace vipsodom::perception::detail

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "paint_sampling.h"
 #include "slot_detector_yaml_util.h"
 
 namespace vipsodom::perception {
@@ -29,7 +30,11 @@ SlotInferenceOptions SlotInferenceOptions::fromYaml(const YAML::Node& node,
                               {"min_visible_fraction", &o.min_visible_fraction},
                               {"pairing_min_point_confidence", &o.pairing_min_point_confidence},
                               {"paired_point_bonus", &o.paired_point_bonus},
-                              {"unpaired_point_factor", &o.unpaired_point_factor}});
+                              {"unpaired_point_factor", &o.unpaired_point_factor},
+                              {"row_separator_m", &o.row_separator_m},
+                              {"row_search_m", &o.row_search_m},
+                              {"row_flank_m", &o.row_flank_m},
+                              {"row_min_ridge_fraction", &o.row_min_ridge_fraction}});
   return o;
 }
 
@@ -269,6 +274,75 @@ std::vector<SlotDetection> inferSlots(const std::vector<MarkingPoint>& points,
   return kept;
 }
 
+std::vector<MarkingPoint> completeSlotRows(const std::vector<SlotDetection>& slots,
+                                           const std::vector<MarkingPoint>& points,
+                                           const MarkingImages& images, double metres_per_pixel,
+                                           const SlotInferenceOptions& options) {
+  std::vector<MarkingPoint> added;
+  if (options.row_separator_m <= 0.0) return added;
+  const double px = 1.0 / metres_per_pixel;
+  const double flank = options.row_flank_m * px;
+  const double separator = options.row_separator_m * px;
+  const double search = options.row_search_m * px;
+  // The ridge tests start beyond the paint of the line they leave.
+  const double clearance = flank;
+  for (const SlotDetection& slot : slots) {
+    if (slot.type == SlotType::kParallel) continue;
+    const Eigen::Vector2d p0 = slot.corners_px[0], p1 = slot.corners_px[1];
+    const double width = (p1 - p0).norm();
+    if (width <= 2.0 * (search + clearance)) continue;
+    const Eigen::Vector2d e = (p1 - p0) / width;
+    const Eigen::Vector2d depth = (slot.corners_px[3] - p0).normalized();
+    for (const auto& [from, dir] : {std::pair<Eigen::Vector2d, Eigen::Vector2d>{p1, e},
+                                    std::pair<Eigen::Vector2d, Eigen::Vector2d>{p0, -e}}) {
+      const Eigen::Vector2d predicted = from + width * dir;
+      auto near = [&](const Eigen::Vector2d& q) { return (q - predicted).norm() < 0.5 * width; };
+      if (std::any_of(points.begin(), points.end(),
+                      [&](const MarkingPoint& p) { return near(p.position_px); }) ||
+          std::any_of(added.begin(), added.end(),
+                      [&](const MarkingPoint& p) { return near(p.position_px); }))
+        continue;
+      // The separating line: its ridge fraction over the search window along the entrance;
+      // the junction is the middle of the best plateau (a wide line is a ridge for several
+      // offsets).
+      double best = -1.0, plateau_start = 0.0, plateau_end = 0.0;
+      for (double s = -search; s <= search; s += 1.0) {
+        const Eigen::Vector2d q = predicted + s * dir;
+        const double f = detail::ridgeFraction(images.gray, images.valid, q + clearance * depth,
+                                               depth, separator, flank);
+        if (f > best + 1e-9) {
+          best = f;
+          plateau_start = plateau_end = s;
+        } else if (f >= best - 1e-9 && plateau_end == s - 1.0) {
+          plateau_end = s;
+        }
+      }
+      if (best < options.row_min_ridge_fraction) continue;
+      const Eigen::Vector2d junction = predicted + 0.5 * (plateau_start + plateau_end) * dir;
+      // The entrance line towards the slot: its bar of the T or arm of the L (entrance
+      // lines are often painted only near the junctions, with numbers in between).
+      const double bar = detail::ridgeFraction(images.gray, images.valid,
+                                               junction - clearance * dir, -dir, separator, flank);
+      if (bar < options.row_min_ridge_fraction) continue;
+      MarkingPoint mp;
+      mp.position_px = junction;
+      mp.shape = MarkingPointShape::kL;
+      mp.branch_directions = {depth, Eigen::Vector2d(-dir)};
+      mp.branch_lengths_px = {separator, (junction - from).norm()};
+      // A T when the entrance line goes on (the row continues, or ends in a bar).
+      if (detail::ridgeFraction(images.gray, images.valid, junction + clearance * dir, dir,
+                                separator, flank) >= options.row_min_ridge_fraction) {
+        mp.shape = MarkingPointShape::kT;
+        mp.branch_directions.push_back(dir);
+        mp.branch_lengths_px.push_back(separator);
+      }
+      mp.confidence = best;
+      added.push_back(mp);
+    }
+  }
+  return added;
+}
+
 ClassicalSlotDetector::ClassicalSlotDetector(ClassicalSlotDetectorOptions options)
     : SlotDetector(options.confidence_threshold), options_(std::move(options)) {}
 
@@ -307,6 +381,15 @@ SlotDetectionResult ClassicalSlotDetector::detectCandidates(const cv::Mat& bev_i
   for (const MarkingPoint& p : points)
     if (p.confidence >= confidenceThreshold()) confident.push_back(p);
   result.slots = inferSlots(confident, images, metres_per_pixel, so);
+  const std::vector<MarkingPoint> completed =
+      completeSlotRows(result.slots, result.marking_points, images, metres_per_pixel, so);
+  if (!completed.empty()) {
+    for (const MarkingPoint& p : completed) {
+      result.marking_points.push_back(p);
+      if (p.confidence >= confidenceThreshold()) confident.push_back(p);
+    }
+    result.slots = inferSlots(confident, images, metres_per_pixel, so);
+  }
   return result;
 }
 

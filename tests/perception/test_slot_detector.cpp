@@ -482,6 +482,47 @@ TEST(SlotInference, EntrancePointsNeedABranchAlongTheEntrance) {
       << "without the check the pair should make a slot";
 }
 
+// Slot rows: the last separator of a row is faint paint (10 grey levels over the ground, under
+// the paint mask's thresholds), so the junction stage misses it. One slot width beyond the
+// detected row the entrance line goes on and a faint separator leaves it: completed, a T.
+// At the other end the entrance line goes on too but no separator leaves it: nothing there.
+TEST(SlotRows, MissingJunctionOfARowIsCompleted) {
+  Scene scene{groundImage(43), {}, {}};
+  const double px = 1.0 / kMpp, spacing = 2.3;
+  const Eigen::Vector2d origin(160, 200), along(1, 0), into(0, 1);
+  drawRow(scene, origin, along, into, spacing, 3.0, 2);
+  const Eigen::Vector2d faint_corner = origin + 3 * spacing * px * along;
+  const Eigen::Vector2d bare_end = origin - spacing * px * along;
+  paint(scene.image, bare_end, faint_corner + 0.6 * px * along, 0.15);
+  cv::Mat faint = cv::Mat::zeros(scene.image.size(), scene.image.type());
+  cv::line(faint, cv::Point(faint_corner.x(), faint_corner.y()),
+           cv::Point(faint_corner.x(), faint_corner.y() + 3.0 * px), cv::Scalar::all(10),
+           static_cast<int>(std::lround(0.15 * px)));
+  scene.image += faint;
+  scene.truth.marking_points_px.push_back(faint_corner);
+  scene.truth.slot_entrances_px.push_back({origin + 2 * spacing * px * along, faint_corner});
+  const cv::Mat blurred = blurredLikeBev(scene.image);
+
+  const ClassicalSlotDetectorOptions defaults;
+  const SlotDetectionResult result = ClassicalSlotDetector(defaults).detect(blurred, kMpp);
+  DetectionMetrics m;
+  m.add(result, scene.truth, pointTolerancePx(kSize));
+  EXPECT_EQ(m.matched_points, 4) << m.report();
+  EXPECT_EQ(m.detected_points, 4) << m.report();
+  EXPECT_EQ(m.matched_slots, 3) << m.report();
+  for (const MarkingPoint& p : result.marking_points)
+    if ((p.position_px - faint_corner).norm() < pointTolerancePx(kSize)) {
+      EXPECT_EQ(p.shape, MarkingPointShape::kT);
+      EXPECT_LT((p.position_px - faint_corner).norm(), 2.0);
+    }
+  EXPECT_EQ(pointsDetectedNear(blurred, defaults, bare_end), 0);
+
+  ClassicalSlotDetectorOptions without = defaults;
+  without.slots.row_separator_m = 0.0;
+  EXPECT_EQ(pointsDetectedNear(blurred, without, faint_corner), 0)
+      << "the faint separator should be below the junction stage";
+}
+
 TEST(ClassicalSlotDetector, PerpendicularRowCornersTypesAndOccupancy) {
   Scene scene{groundImage(3), {}, {}};
   drawRow(scene, {60, 200}, {1, 0}, {0, 1}, 2.5, 5.0, 3);
@@ -635,10 +676,11 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
   std::cout << "simulated BEV frames:\n" << metrics.report();
   EXPECT_GE(metrics.pointPrecision(), 0.95) << metrics.report();
   // Issue 5's targets on simulated frames (precision >= 0.95, recall >= 0.90) are met:
-  // measured 1.000 / 0.944 (2026-12-16, session 4: 84 of 89 points; slots 0.789 / 0.875).
-  // With session 3's labels (every unhidden corner, also those whose separating line is
-  // under a car: 95 points) recall is 0.884; it was 0.758 before the compact-T check, the
-  // stem search and the gap bridging. Left: marks cut by the image border or half hidden.
+  // measured 1.000 / 0.955 (2026-12-16, session 5: 85 of 89 points; slots 0.792 / 0.891).
+  // Session 4 without the slot-row completion: 1.000 / 0.944. With session 3's labels (every
+  // unhidden corner, also those whose separating line is under a car: 95 points) recall was
+  // 0.884; 0.758 before the compact-T check, the stem search and the gap bridging. Left:
+  // marks cut by the image border or half hidden.
   EXPECT_GE(metrics.pointRecall(), 0.90) << metrics.report();
 }
 
@@ -663,16 +705,15 @@ TEST(ClassicalSlotDetector, RealPs2Sample) {
                 pointTolerancePx(image.cols));
   }
   std::cout << "PS2.0 sample (20 real images):\n" << metrics.report();
-  // Measured with the defaults (2026-12-16, session 4): point precision 0.850, recall 0.694
-  // (34 of 40 detections correct, 49 labelled); slots 0.889 / 0.571. The issue's precision
-  // target (0.80) is asserted; its recall target (0.70, i.e. 35 of 49) is NOT reached: the
-  // misses are faint, blurred far-field lines and lines in shadow that leave no candidate
-  // junction (lines.weak_contrast_factor 0.6 finds 38 but precision falls to 0.79), so
-  // recall and the slot figures are regression guards.
+  // Measured with the defaults (2026-12-16, session 5): point precision 0.860, recall 0.755
+  // (37 of 43 detections correct, 49 labelled); slots 0.905 / 0.679. Both of the issue's
+  // targets (0.80 / 0.70) are asserted. Session 4, before the slot-row completion (which
+  // finds the three separators half hidden next to the ego car in 20160725-3-*): 0.850 /
+  // 0.694. The misses left are faint, blurred far-field lines and lines in shadow.
   EXPECT_GE(metrics.pointPrecision(), 0.80) << metrics.report();
-  EXPECT_GE(metrics.pointRecall(), 0.67) << metrics.report();
-  EXPECT_GE(metrics.slotPrecision(), 0.80) << metrics.report();
-  EXPECT_GE(metrics.slotRecall(), 0.50) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.70) << metrics.report();
+  EXPECT_GE(metrics.slotPrecision(), 0.85) << metrics.report();
+  EXPECT_GE(metrics.slotRecall(), 0.60) << metrics.report();
   EXPECT_LT(metrics.meanPointErrorPx(), 2.0) << metrics.report();
 }
 

@@ -5,7 +5,9 @@
 //      (perpendicular/angled ~2.5 m, parallel ~6 m), with no third marking point between
 //      them, whose separating lines leave both points towards the same side (the depth
 //      direction; its angle to the entrance gives the type);
-//   4. occupancy from the texture inside the slot, visibility per corner.
+//   4. slot rows: one slot width beyond each detected slot, a junction the first stages
+//      missed is accepted where the paint confirms it (faint separator, entrance bar);
+//   5. occupancy from the texture inside the slot, visibility per corner.
 // All sizes are in metres and converted with the image scale, so any BEV resolution works.
 //
 // YAML (every key optional):
@@ -65,6 +67,18 @@ struct SlotInferenceOptions {
   double pairing_min_point_confidence = 0.3;
   double paired_point_bonus = 0.3;
   double unpaired_point_factor = 0.7;
+  // Slot rows: perpendicular and angled slots come in rows of equal width along one entrance
+  // line. One slot width beyond each end of a detected slot's entrance, a marking point the
+  // junction stage missed (a separating line faded, in shadow or half hidden) is looked for
+  // within +-row_search_m along the entrance: it is accepted when the entrance line goes on
+  // to there and a separating line parallel to the slot's leaves it, both faint paint (grey
+  // ridges, flanks at row_flank_m from the centre) along at least row_min_ridge_fraction of
+  // row_separator_m and of the entrance stretch. One step only, from confident slots; the
+  // new point's confidence is the separator's ridge fraction. 0 for row_separator_m disables.
+  double row_separator_m = 0.3;
+  double row_search_m = 0.25;
+  double row_flank_m = 0.15;
+  double row_min_ridge_fraction = 0.6;
 
   static SlotInferenceOptions fromYaml(const YAML::Node& node, const std::string& context);
 };
@@ -95,6 +109,14 @@ class ClassicalSlotDetector : public SlotDetector {
  private:
   ClassicalSlotDetectorOptions options_;
 };
+
+// Marking points predicted from slot rows (see SlotInferenceOptions::row_separator_m): one
+// slot width beyond either end of each perpendicular or angled slot in `slots`, where no
+// point of `points` is, and where the paint confirms it.
+std::vector<MarkingPoint> completeSlotRows(const std::vector<SlotDetection>& slots,
+                                           const std::vector<MarkingPoint>& points,
+                                           const MarkingImages& images, double metres_per_pixel,
+                                           const SlotInferenceOptions& options);
 
 // Slot inference from marking points (stage 3-4), exposed for tests. `points` should be the
 // confident ones; `images` supplies the appearance for occupancy and visibility.

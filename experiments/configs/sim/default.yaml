@@ -78,42 +78,52 @@ bev:
 #          when both entrance corners are within 9.6 px (PS2.0 rule). Reproduce with
 #          test_datasets --gtest_filter='*Calibrate*' --gtest_also_run_disabled_tests
 #   [ps2]  the same detector on the 20 real PS2.0 sample images (../shared/data/ps2-sample):
-#          mean entrance-corner error 1.20 px at 1.67 cm/px = 0.81 px per axis in our 1.97 cm
-#          pixels (includes the labels' own error)
+#          mean entrance-corner error 1.10 px at 1.67 cm/px = 0.75 px per axis in our 1.97 cm
+#          pixels (mean error / 1.25 for a 2-D Gaussian; includes the labels' own error)
 #   [assumption]  not measured
 slot_detection:
-  # [sim] robust sigma per axis (1.4826 x median |error|): 0.49 px at d < 0.5, 0.35-0.44 px
-  # further out. The direct BEV renderer draws markings without geometric IPM stretching, so
-  # the simulation cannot show the growth with d:
-  sigma0_px: 0.5
-  # [assumption] sigma(d) = sigma0 (1 + k d^2); k = 1.5 gives 0.82 px at d = 0.65, where most
-  # PS2.0 marking points lie, matching [ps2] 0.81 px; 1.25 px at the image edge (d = 1).
+  # [sim] robust sigma per axis (1.4826 x median |error|): 0.34-0.45 px in every band. The
+  # direct BEV renderer draws markings without geometric IPM stretching, so the simulation
+  # cannot show the growth with d:
+  sigma0_px: 0.45
+  # [assumption] sigma(d) = sigma0 (1 + k d^2); k = 1.5 gives 0.74 px at d = 0.65, where most
+  # PS2.0 marking points lie, matching [ps2] 0.75 px; 1.13 px at the image edge (d = 1).
   # Supported by [surround]: the same detector on the IPM of the ray-cast fisheye views
   # (bev.renderer: surround, every 20th frame, 97 frames; test ...OnSurroundIpm) gives a
-  # robust sigma of 0.27-0.35 px at d = 0.3-0.9 and 0.58 px at d > 0.9 (53 corners): a ratio
-  # of ~1.9 between edge and mid-image, the model's is 1.7.
+  # robust sigma of 0.28-0.35 px at d = 0.3-0.9 and 0.52 px at d > 0.9 (76 corners): a ratio
+  # of ~1.7 between edge and mid-image, the model's is 1.7.
   sigma_growth: 1.5
   # [assumption] corners flagged not visible are inferred from the slot shape.
   hidden_corner_sigma_factor: 3.0
   # [assumption] common offset of all four corners (the [sim] covariance of the two entrance
   # corners' errors is dominated by a few gross errors: 0.06-5.4 px^2, inconclusive).
   offset_sigma_px: 0.3
-  # [sim] recall of slots with both entrance corners visible: 0.77 (d < 0.3), 0.64 (0.3-0.7),
-  # 0.50 (0.7-0.9), 0.36 (d > 0.9) -> miss = 0.25 + 0.40 min(d, 1)^2. ([surround]: 0.68, 0.69,
-  # 0.59, 0.47, 0.48 in the bands 0-0.3-0.5-0.7-0.9-; 1.22 false positives per frame.)
-  miss_center: 0.25
-  miss_edge: 0.65
-  # [sim] 0 of 63 slots with an entrance corner hidden (parked car / ego car) were found.
-  miss_hidden_corner: 0.95
-  # [sim] 1.06 false slots per frame; 188 of 203 pair two real painted corners (as modelled:
-  # merged neighbours or the wrong depth side), 15 one.
-  false_positive_rate: 1.0
-  # [sim] 116 of 322 matched slots had the wrong occupancy (40 more "unknown").
-  occupancy_flip: 0.35
-  # [sim] confidence of matched slots 0.95 +- 0.07, of false ones 0.94 +- 0.09 (the
-  # classical score does not separate them); reported detections pass the 0.5 threshold.
-  confidence_true_mean: 0.95
-  confidence_true_sigma: 0.07
-  confidence_false_mean: 0.94
-  confidence_false_sigma: 0.09
+  # [sim] recall of slots with both entrance corners visible, classical detector of session 5
+  # (test ...CalibrateAgainstTheClassicalDetector, every 10th frame of 4 maneuvers, 191 frames;
+  # [surround] the same on the IPM of the ray-cast fisheye views, 97 frames), in the bands
+  # d = 0-0.3-0.5-0.7-0.9-: sim 0.59, 0.34, 0.75, 0.68, 0.47; surround 0.68, 0.34, 0.80, 0.74,
+  # 0.52. Weighted least squares of miss = p_c + (p_e - p_c) min(d, 1)^2 on both, without the
+  # 0.3-0.5 band: 0.19 + 0.21 min(d, 1)^2. That band is mostly the slot the ego car stands in
+  # at the end of a maneuver: its entrance corners are flagged visible, but their separating
+  # lines run beside the car body, and no detector sees a junction there; the model's form
+  # has no term for it (pooled over all bands the fit is flat, 0.34: it would lose the growth
+  # with d that the real PS2.0 misses show, 11 of 15 at d > 0.6).
+  miss_center: 0.19
+  miss_edge: 0.40
+  # [sim] 0 of 63 slots with an entrance corner hidden (parked car / ego car) were found,
+  # [surround] 1 of 30.
+  miss_hidden_corner: 0.99
+  # [sim] 0.53 false slots per frame (101 in 191 frames; [surround] 0.53); 98 of 101 pair
+  # two real painted corners (as modelled: merged neighbours or the wrong depth side), 3 one.
+  false_positive_rate: 0.53
+  # [sim] 172 of 386 matched slots had the wrong occupancy (26 more "unknown"); [surround]
+  # 100 of 211: 0.46 pooled.
+  occupancy_flip: 0.46
+  # [sim] confidence of matched slots 0.97 +- 0.06, of false ones 0.95 +- 0.08 ([surround]
+  # 0.97 +- 0.06 / 0.96 +- 0.08; the classical score does not separate them); reported
+  # detections pass the 0.5 threshold.
+  confidence_true_mean: 0.97
+  confidence_true_sigma: 0.06
+  confidence_false_mean: 0.95
+  confidence_false_sigma: 0.08
   confidence_min: 0.5

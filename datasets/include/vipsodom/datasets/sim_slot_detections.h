@@ -45,19 +45,19 @@ namespace vipsodom::datasets {
 // Defaults and the source of each number: experiments/configs/sim/default.yaml
 // (`slot_detection:` block); a test checks that both agree.
 struct SlotDetectionSimConfig {
-  double sigma0_px = 0.5;
+  double sigma0_px = 0.45;
   double sigma_growth = 1.5;
   double hidden_corner_sigma_factor = 3.0;
   double offset_sigma_px = 0.3;
-  double miss_center = 0.25;
-  double miss_edge = 0.65;
-  double miss_hidden_corner = 0.95;
-  double false_positive_rate = 1.0;
-  double occupancy_flip = 0.35;
-  double confidence_true_mean = 0.95;
-  double confidence_true_sigma = 0.07;
-  double confidence_false_mean = 0.94;
-  double confidence_false_sigma = 0.09;
+  double miss_center = 0.19;
+  double miss_edge = 0.40;
+  double miss_hidden_corner = 0.99;
+  double false_positive_rate = 0.53;
+  double occupancy_flip = 0.46;
+  double confidence_true_mean = 0.97;
+  double confidence_true_sigma = 0.06;
+  double confidence_false_mean = 0.95;
+  double confidence_false_sigma = 0.08;
   double confidence_min = 0.5;
 
   // Throws std::invalid_argument naming the key for a value out of range.

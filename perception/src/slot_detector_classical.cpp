@@ -305,16 +305,18 @@ std::vector<MarkingPoint> completeSlotRows(const std::vector<SlotDetection>& slo
       // The separating line: its ridge fraction over the search window along the entrance;
       // the junction is the middle of the best plateau (a wide line is a ridge for several
       // offsets).
-      double best = -1.0, plateau_start = 0.0, plateau_end = 0.0;
-      for (double s = -search; s <= search; s += 1.0) {
-        const Eigen::Vector2d q = predicted + s * dir;
+      const int steps = static_cast<int>(std::floor(search));
+      double best = -1.0;
+      int plateau_start = 0, plateau_end = 0;
+      for (int k = -steps; k <= steps; ++k) {
+        const Eigen::Vector2d q = predicted + k * dir;
         const double f = detail::ridgeFraction(images.gray, images.valid, q + clearance * depth,
                                                depth, separator, flank);
         if (f > best + 1e-9) {
           best = f;
-          plateau_start = plateau_end = s;
-        } else if (f >= best - 1e-9 && plateau_end == s - 1.0) {
-          plateau_end = s;
+          plateau_start = plateau_end = k;
+        } else if (f >= best - 1e-9 && plateau_end == k - 1) {
+          plateau_end = k;
         }
       }
       if (best < options.row_min_ridge_fraction) continue;

@@ -70,11 +70,14 @@ struct SlotInferenceOptions {
   // Slot rows: perpendicular and angled slots come in rows of equal width along one entrance
   // line. One slot width beyond each end of a detected slot's entrance, a marking point the
   // junction stage missed (a separating line faded, in shadow or half hidden) is looked for
-  // within +-row_search_m along the entrance: it is accepted when the entrance line goes on
-  // to there and a separating line parallel to the slot's leaves it, both faint paint (grey
-  // ridges, flanks at row_flank_m from the centre) along at least row_min_ridge_fraction of
-  // row_separator_m and of the entrance stretch. One step only, from confident slots; the
-  // new point's confidence is the separator's ridge fraction. 0 for row_separator_m disables.
+  // within +-row_search_m along the entrance: it is accepted when a separating line parallel
+  // to the slot's leaves it and the entrance line's bar runs from it towards the slot, each
+  // faint paint (grey ridges, flanks at row_flank_m from the centre) along at least
+  // row_min_ridge_fraction of row_separator_m (entrance lines are often painted only near
+  // the junctions). One step only, from confident slots; the new point's confidence is the
+  // separator's ridge fraction. 0 for row_separator_m disables. Defaults chosen on the
+  // simulated frames only (the real sample gains for every value tried: 0.2-0.5 m,
+  // fractions 0.6-0.8, flanks 0.1-0.2 m).
   double row_separator_m = 0.3;
   double row_search_m = 0.25;
   double row_flank_m = 0.15;

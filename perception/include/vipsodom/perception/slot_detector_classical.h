@@ -76,8 +76,8 @@ struct SlotInferenceOptions {
   // row_min_ridge_fraction of row_separator_m (entrance lines are often painted only near
   // the junctions). One step only, from confident slots; the new point's confidence is the
   // separator's ridge fraction. 0 for row_separator_m disables. Defaults chosen on the
-  // simulated frames only (the real sample gains for every value tried: 0.2-0.5 m,
-  // fractions 0.6-0.8, flanks 0.1-0.2 m).
+  // simulated frames only; on the real sample no value tried (0.2-0.5 m, fractions
+  // 0.6-0.8, flanks 0.1-0.2 m) lowers recall or precision, most raise recall.
   double row_separator_m = 0.3;
   double row_search_m = 0.25;
   double row_flank_m = 0.15;

@@ -117,7 +117,8 @@ slot_detection:
   # two real painted corners (as modelled: merged neighbours or the wrong depth side), 3 one.
   false_positive_rate: 0.53
   # [sim] 172 of 386 matched slots had the wrong occupancy (26 more "unknown"); [surround]
-  # 100 of 211: 0.46 pooled.
+  # 100 of 211: 0.46 pooled. All of them are occupied slots called vacant: the simulator
+  # draws parked cars untextured, and the detector's occupancy cue is texture.
   occupancy_flip: 0.46
   # [sim] confidence of matched slots 0.97 +- 0.06, of false ones 0.95 +- 0.08 ([surround]
   # 0.97 +- 0.06 / 0.96 +- 0.08; the classical score does not separate them); reported

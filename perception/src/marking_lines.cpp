@@ -281,25 +281,22 @@ std::vector<MarkingLineSegment> findStems(const MarkingImages& images,
       const Eigen::Vector2d origin = line.p0 + 0.5 * (t0 + t1) * d;
       constexpr int kRays = 61;  // 30 to 150 deg in 2 deg steps
       std::array<double, kRays> beyond{};
-      int best = 0;
       for (int k = 0; k < kRays; ++k) {
         const double angle = (30.0 + 2.0 * k) * M_PI / 180.0;
         const Eigen::Vector2d r = std::cos(angle) * d + side * std::sin(angle) * n;
         beyond[k] =
             detail::paintRun(images.mask, origin, r, options.max_line_gap_m * px, 2.0 * px) -
             half_width / std::sin(angle);
-        if (beyond[k] > beyond[best]) best = k;
       }
-      if (beyond[best] < min_stem) continue;
-      int lo = best, hi = best;
-      while (lo > 0 && beyond[lo - 1] >= 0.85 * beyond[best]) --lo;
-      while (hi + 1 < kRays && beyond[hi + 1] >= 0.85 * beyond[best]) ++hi;
-      const double angle = (30.0 + (lo + hi)) * M_PI / 180.0;  // middle of the plateau
+      const double reach = *std::max_element(beyond.begin(), beyond.end());
+      if (reach < min_stem) continue;
+      const double angle =
+          (30.0 + 2.0 * detail::plateauMiddle(beyond.data(), kRays, 0.85)) * M_PI / 180.0;
       const Eigen::Vector2d r = std::cos(angle) * d + side * std::sin(angle) * n;
       const double start = half_width / std::sin(angle);
       MarkingLineSegment stem;
       stem.p0 = origin + start * r;
-      stem.p1 = origin + (start + beyond[best]) * r;
+      stem.p1 = origin + (start + reach) * r;
       if (!refitSegment(images, band, stem)) continue;
       stems.push_back(stem);
     }

@@ -64,4 +64,19 @@ inline double ridgeFraction(const cv::Mat& gray, const cv::Mat& valid, const Eig
   return samples > 0 ? static_cast<double>(ridges) / samples : 0.0;
 }
 
+// Middle of the plateau around the (first) maximum of values[0..n): the run of neighbours of
+// the maximum that reach at least keep_fraction of it, as a fractional index. A wide target
+// (a stem's fan of rays, a separator under a sliding test) scores its maximum at several
+// neighbouring samples; the middle is its centre, the first maximum only its edge.
+inline double plateauMiddle(const double* values, int n, double keep_fraction) {
+  int best = 0;
+  for (int k = 1; k < n; ++k)
+    if (values[k] > values[best]) best = k;
+  const double keep = keep_fraction * values[best] - 1e-9;
+  int lo = best, hi = best;
+  while (lo > 0 && values[lo - 1] >= keep) --lo;
+  while (hi + 1 < n && values[hi + 1] >= keep) ++hi;
+  return 0.5 * (lo + hi);
+}
+
 }  // namespace vipsodom::perception::detail

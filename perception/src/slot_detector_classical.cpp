@@ -296,31 +296,25 @@ std::vector<MarkingPoint> completeSlotRows(const std::vector<SlotDetection>& slo
     for (const auto& [from, dir] : {std::pair<Eigen::Vector2d, Eigen::Vector2d>{p1, e},
                                     std::pair<Eigen::Vector2d, Eigen::Vector2d>{p0, -e}}) {
       const Eigen::Vector2d predicted = from + width * dir;
-      auto near = [&](const Eigen::Vector2d& q) { return (q - predicted).norm() < 0.5 * width; };
-      if (std::any_of(points.begin(), points.end(),
-                      [&](const MarkingPoint& p) { return near(p.position_px); }) ||
-          std::any_of(added.begin(), added.end(),
-                      [&](const MarkingPoint& p) { return near(p.position_px); }))
-        continue;
-      // The separating line: its ridge fraction over the search window along the entrance;
-      // the junction is the middle of the best plateau (a wide line is a ridge for several
-      // offsets).
+      auto taken = [&](const std::vector<MarkingPoint>& list) {
+        return std::any_of(list.begin(), list.end(), [&](const MarkingPoint& p) {
+          return (p.position_px - predicted).norm() < 0.5 * width;
+        });
+      };
+      if (taken(points) || taken(added)) continue;
+      // The separating line: its ridge fraction at 1 px steps over the search window along
+      // the entrance; the junction is the middle of the best plateau.
       const int steps = static_cast<int>(std::floor(search));
-      double best = -1.0;
-      int plateau_start = 0, plateau_end = 0;
-      for (int k = -steps; k <= steps; ++k) {
-        const Eigen::Vector2d q = predicted + k * dir;
-        const double f = detail::ridgeFraction(images.gray, images.valid, q + clearance * depth,
-                                               depth, separator, flank);
-        if (f > best + 1e-9) {
-          best = f;
-          plateau_start = plateau_end = k;
-        } else if (f >= best - 1e-9 && plateau_end == k - 1) {
-          plateau_end = k;
-        }
-      }
+      std::vector<double> ridge(2 * steps + 1);
+      for (int k = -steps; k <= steps; ++k)
+        ridge[k + steps] =
+            detail::ridgeFraction(images.gray, images.valid,
+                                  predicted + k * dir + clearance * depth, depth, separator, flank);
+      const double best = *std::max_element(ridge.begin(), ridge.end());
       if (best < options.row_min_ridge_fraction) continue;
-      const Eigen::Vector2d junction = predicted + 0.5 * (plateau_start + plateau_end) * dir;
+      const Eigen::Vector2d junction =
+          predicted +
+          (detail::plateauMiddle(ridge.data(), static_cast<int>(ridge.size()), 1.0) - steps) * dir;
       // The entrance line towards the slot: its bar of the T or arm of the L (entrance
       // lines are often painted only near the junctions, with numbers in between).
       const double bar = detail::ridgeFraction(images.gray, images.valid,

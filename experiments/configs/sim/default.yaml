@@ -107,7 +107,7 @@ slot_detection:
   # at the end of a maneuver: its entrance corners are flagged visible, but their separating
   # lines run beside the car body, and no detector sees a junction there; the model's form
   # has no term for it (pooled over all bands the fit is flat, 0.34: it would lose the growth
-  # with d that the real PS2.0 misses show, 11 of 15 at d > 0.6).
+  # with d that the real PS2.0 misses show: 11 of the 12 left at d > 0.6).
   miss_center: 0.19
   miss_edge: 0.40
   # [sim] 0 of 63 slots with an entrance corner hidden (parked car / ego car) were found,

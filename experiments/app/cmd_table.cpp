@@ -41,7 +41,7 @@ int runTable(const std::vector<std::string>& args) {
   po::variables_map vm;
   if (!parseArguments(
           "table",
-          "RESULTS [--layout main|ablation|sensitivity|association|reweighting|methods] "
+          "RESULTS [--layout main|ablation|sensitivity|association|reweighting|methods|effects] "
           "[--format md|latex|csv] [--sweep NAME] [--compare-paper] [--paper-dir DIR] [--std] "
           "[--stats] [--out FILE]",
           options, positional, args, vm)) {

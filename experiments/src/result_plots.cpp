@@ -8,6 +8,7 @@
 
 #include "vipsodom/experiments/method_config.h"
 #include "vipsodom/experiments/run.h"
+#include "vipsodom/experiments/sweep.h"
 
 namespace vipsodom::experiments {
 namespace fs = std::filesystem;
@@ -94,7 +95,14 @@ ResultPlotsReport plotResults(const ResultsScan& scan, const fs::path& out,
     const auto& [sweep, lot, trajectory] = group_key;
     const fs::path directory = out / sweep;
     const std::string base = lot + "_" + trajectory;
-    const std::string title = prettyTrajectory(lot, trajectory);
+    // The sweep's `set:` applies to every run in it, so every figure says so, as table captions do.
+    const fs::path sweep_directory =
+        runs.front()->directory.parent_path().parent_path().parent_path().parent_path();
+    std::string sweep_set;
+    for (const std::string& item : readSweepSet(sweep_directory))
+      sweep_set += (sweep_set.empty() ? " (" : ", ") + item;
+    if (!sweep_set.empty()) sweep_set += ")";
+    const std::string title = prettyTrajectory(lot, trajectory) + sweep_set;
 
     // Top view and error over time: the lowest seed that has runs, every ok method of it.
     int seed = runs.front()->id.seed;

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "common/cli_testing.h"
+#include "shipped_methods.h"
 #include "test_table_fixture.h"
 #include "vipsodom/experiments/method_config.h"
 #include "vipsodom/experiments/results_tree.h"
@@ -63,11 +64,7 @@ TEST(CliConventions, DocumentedOptionsAreInTheHelp) {
 
 TEST(CliConventions, RunPastItsTimeoutIsRecordedAsFailed) {
   REQUIRE_CLI();
-  try {
-    resolveMethodPath("ekf");
-  } catch (const std::exception&) {
-    GTEST_SKIP() << "shipped methods not found";
-  }
+  REQUIRE_SHIPPED_METHODS("ekf");
   vipsodom::testing::TemporaryDirectory dir("cli_timeout");
   const fs::path log = dir.path() / "log.txt";
   const fs::path run = dir.path() / "run";
@@ -84,11 +81,7 @@ TEST(CliConventions, RunPastItsTimeoutIsRecordedAsFailed) {
 }
 
 TEST(CliConventions, ConfigDirFromTheEnvironmentIsSearchedFirstWithoutHidingShippedMethods) {
-  try {
-    resolveMethodPath("vips");
-  } catch (const std::exception&) {
-    GTEST_SKIP() << "shipped methods not found";
-  }
+  REQUIRE_SHIPPED_METHODS("vips");
   vipsodom::testing::TemporaryDirectory dir("config_env");
   fs::create_directories(dir.path() / "methods");
   fs::create_directories(dir.path() / "sweeps");

@@ -3,6 +3,8 @@
 // the plot instead of squeezing it.
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
 #include <regex>
 
 #include "test_table_fixture.h"
@@ -79,13 +81,21 @@ TEST(PlotLayout, SweepWithSetKeepsThePerKeyFigure) {
                     "[backend.solver.max_iterations=4]}\n",
                     metrics);
   }
+  // The sweep's record, as `vipsodom sweep` writes it: its `set:` must reach every figure's title.
+  std::ofstream(dir.path() / "s" / "sweep.yaml") << "set: [backend.solver.max_iterations=4]\n";
   ResultPlotsOptions options;
   options.render = false;
   const ResultPlotsReport report =
       plotResults(scanResults(dir.path()), dir.path() / "plots", options);
   bool per_key = false;
-  for (const auto& script : report.scripts)
+  for (const auto& script : report.scripts) {
     per_key = per_key || script.filename() == "lot1_round_frontend-max_features.gp";
+    std::ifstream file(script);
+    const std::string text((std::istreambuf_iterator<char>(file)),
+                           std::istreambuf_iterator<char>());
+    EXPECT_NE(text.find("(backend.solver.max_iterations=4)"), std::string::npos) << script << ":\n"
+                                                                                 << text;
+  }
   EXPECT_TRUE(per_key);
 }
 

@@ -7,6 +7,7 @@
 #include <fstream>
 
 #include "common/cli_testing.h"
+#include "shipped_methods.h"
 #include "test_table_fixture.h"
 #include "vipsodom/experiments/method_config.h"
 #include "vipsodom/experiments/results_tree.h"
@@ -20,21 +21,8 @@ using vipsodom::testing::cliPath;
 using vipsodom::testing::readAll;
 using vipsodom::testing::runCli;
 
-bool shippedMethodsAvailable() {
-  try {
-    resolveMethodPath("vips");
-    resolveMethodPath("ekf");
-    return true;
-  } catch (const std::exception&) {
-    return false;
-  }
-}
-
-#define REQUIRE_SHIPPED_METHODS() \
-  if (!shippedMethodsAvailable()) GTEST_SKIP() << "experiments/configs/methods not found"
-
 TEST(ResolvedConfig, HoldsEveryBlockTheMethodFileLeavesAtItsDefaults) {
-  REQUIRE_SHIPPED_METHODS();
+  REQUIRE_SHIPPED_METHODS("vips", "ekf");
   const MethodConfig vips = loadMethodConfig("vips");
   const YAML::Node& r = vips.resolved;
   // Blocks the method file does not write (before issue 23 they never appeared in config.yaml).
@@ -58,7 +46,7 @@ TEST(ResolvedConfig, HoldsEveryBlockTheMethodFileLeavesAtItsDefaults) {
 }
 
 TEST(ResolvedConfig, IsAFixedPointForEveryShippedMethod) {
-  REQUIRE_SHIPPED_METHODS();
+  REQUIRE_SHIPPED_METHODS("vips", "ekf");
   for (const std::string& name : availableMethods()) {
     const MethodConfig method = loadMethodConfig(name);
     const YAML::Node again = vipsodom::odometry::resolvedMethodConfig(method.resolved, name);
@@ -69,7 +57,7 @@ TEST(ResolvedConfig, IsAFixedPointForEveryShippedMethod) {
 }
 
 TEST(ResolvedConfig, SetAcceptsAKeyThatOnlyHasADefault) {
-  REQUIRE_SHIPPED_METHODS();
+  REQUIRE_SHIPPED_METHODS("vips", "ekf");
   const MethodConfig method =
       loadMethodConfig("vips", {parseOverride("landmarks.min_observations=4"),
                                 parseOverride("backend.batch_solver.max_iterations=7")});
@@ -109,7 +97,7 @@ TEST(ResolvedConfig, RunMetadataBlockIsRemovedWhenAConfigYamlIsUsedAsMethod) {
 
 TEST(ResolvedConfigCli, ConfigShowPrintsTheResolvedConfigWithOverrides) {
   if (cliPath().empty()) GTEST_SKIP() << "VIPSODOM_CLI not set (run through ctest)";
-  REQUIRE_SHIPPED_METHODS();
+  REQUIRE_SHIPPED_METHODS("vips", "ekf");
   vipsodom::testing::TemporaryDirectory dir("config_show");
   const fs::path log = dir.path() / "log.txt";
   ASSERT_EQ(runCli("config show vins --set landmarks.max_depth_m=60", log), 0) << readAll(log);
@@ -153,7 +141,7 @@ void expectRerunIsBitIdentical(const std::string& method, const std::string& sim
 
 TEST(ResolvedConfigCli, RerunningTheStoredConfigReproducesTheRunBitForBit) {
   if (cliPath().empty()) GTEST_SKIP() << "VIPSODOM_CLI not set (run through ctest)";
-  REQUIRE_SHIPPED_METHODS();
+  REQUIRE_SHIPPED_METHODS("vips", "ekf");
   expectRerunIsBitIdentical("ekf", "lot1/straight_0deg");
   expectRerunIsBitIdentical("vips", "lot1/straight_0deg");
 }

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "common/cli_testing.h"
+#include "shipped_methods.h"
 #include "test_table_fixture.h"
 #include "vipsodom/datasets/simulator.h"
 #include "vipsodom/experiments/evaluation.h"
@@ -20,18 +21,9 @@ using vipsodom::testing::cliPath;
 using vipsodom::testing::readAll;
 using vipsodom::testing::runCli;
 
-bool ekfAvailable() {
-  try {
-    resolveMethodPath("ekf");
-    return true;
-  } catch (const std::exception&) {
-    return false;
-  }
-}
-
 #define REQUIRE_CLI_AND_EKF()                                                        \
   if (cliPath().empty()) GTEST_SKIP() << "VIPSODOM_CLI not set (run through ctest)"; \
-  if (!ekfAvailable()) GTEST_SKIP() << "experiments/configs/methods/ekf.yaml not in the tree yet"
+  REQUIRE_SHIPPED_METHODS("ekf")
 
 int countLines(const std::string& text) {
   return static_cast<int>(std::count(text.begin(), text.end(), '\n'));

@@ -64,7 +64,8 @@ bev:
   size_px: 576
   extent_m: 11.32
   # Dataset::bev_image: "direct" (sim_bev.h, fast approximation of the IPM artifacts) or
-  # "surround" (IPM of the four ray-cast fisheye views, sim_surround.h; ~1 s per frame).
+  # "surround" (IPM of the four ray-cast fisheye views, sim_surround.h; ~0.8 s per frame on one
+  # core of the 2-core dev machine, measured December 2026).
   renderer: direct
   surround_width_px: 960      # fisheye render size (the rig's 1920x1080 intrinsics scaled)
   surround_height_px: 540

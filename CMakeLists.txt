@@ -17,7 +17,7 @@ include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres 2.1 REQUIRED)
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs calib3d features2d video dnn)
 find_package(yaml-cpp REQUIRED)
 find_package(Boost 1.74 REQUIRED COMPONENTS program_options filesystem)
 find_package(Threads REQUIRED)
@@ -45,6 +45,9 @@ vipsodom_add_library(factors
   PUBLIC_DEPS vipsodom::graph)
 vipsodom_add_library(perception
   PUBLIC_DEPS Eigen3::Eigen ${OpenCV_LIBS} ${VIPSODOM_YAML_TARGET})
+# The learned slot detector's default model (perception/models/, committed ONNX + YAML).
+target_compile_definitions(vipsodom_perception PRIVATE
+  VIPSODOM_MODEL_DIR="${CMAKE_CURRENT_SOURCE_DIR}/perception/models")
 vipsodom_add_library(datasets
   PUBLIC_DEPS vipsodom::perception vipsodom::graph ${VIPSODOM_YAML_TARGET}
               PkgConfig::VIPSODOM_SQLITE3 PkgConfig::VIPSODOM_ZSTD PkgConfig::VIPSODOM_LZ4

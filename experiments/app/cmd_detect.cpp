@@ -1,7 +1,9 @@
 // `vipsodom detect IMAGE... [--extent METRES] [--config FILE] [--labels FILE] --out DIR`:
 // runs the parking-slot detector on BEV images, writes an annotated PNG per image and one
 // detections.csv (one row per marking point and per slot), and with --labels (PS2.0-style
-// annotations.txt) prints the marking-point and slot precision/recall.
+// annotations.txt, or a folder of PSDet LabelMe XML files named like the images) prints the
+// marking-point and slot precision/recall. --detector NAME picks a detector type with its
+// defaults (e.g. `learned`, the committed ONNX model) without a config file.
 #include <yaml-cpp/yaml.h>
 
 #include <chrono>
@@ -17,6 +19,7 @@
 #include "vipsodom/experiments/atomic_file.h"
 #include "vipsodom/perception/detection_metrics.h"
 #include "vipsodom/perception/ps2_labels.h"
+#include "vipsodom/perception/psdet_labels.h"
 #include "vipsodom/perception/slot_detector.h"
 #include "vipsodom/perception/slot_detector_classical.h"
 
@@ -89,7 +92,7 @@ int runDetect(const std::vector<std::string>& args) {
   po::options_description options("detect options");
   std::vector<std::string> images;
   double extent_m = 11.32;
-  std::string out_dir, labels_path, config_path;
+  std::string out_dir, labels_path, config_path, detector_type;
   bool debug = false;
   options.add_options()("image", po::value<std::vector<std::string>>(&images), "BEV image(s)")(
       "extent", po::value<double>(&extent_m)->default_value(11.32),
@@ -97,9 +100,12 @@ int runDetect(const std::vector<std::string>& args) {
       "PS2.0 images cover 10 m: give --extent 10)")(
       "out", po::value<std::string>(&out_dir)->required(), "output directory")(
       "labels", po::value<std::string>(&labels_path),
-      "PS2.0-style annotations.txt: print precision/recall")(
+      "PS2.0-style annotations.txt, or a folder of PSDet LabelMe XML files (<image stem>.xml): "
+      "print precision/recall")(
       "config", po::value<std::string>(&config_path),
       "YAML file with a `detector:` section (default: classical detector)")(
+      "detector", po::value<std::string>(&detector_type),
+      "detector type with its default options, instead of --config (classical, learned)")(
       "debug", po::bool_switch(&debug),
       "also write <image>_marking.png: paint mask and line segments (classical detector)");
   po::positional_options_description positional;
@@ -107,13 +113,17 @@ int runDetect(const std::vector<std::string>& args) {
   po::variables_map vm;
   if (!parseArguments(
           "detect",
-          "IMAGE... [--extent METRES] [--labels FILE] [--config FILE] [--debug] --out DIR", options,
-          positional, args, vm))
+          "IMAGE... [--extent METRES] [--labels FILE|DIR] [--config FILE | --detector TYPE] "
+          "[--debug] --out DIR",
+          options, positional, args, vm))
     return 0;
   if (images.empty()) throw std::invalid_argument("detect: give at least one IMAGE");
   if (!(extent_m > 0.0)) throw std::invalid_argument("detect: --extent must be positive");
 
+  if (!config_path.empty() && !detector_type.empty())
+    throw std::invalid_argument("detect: give --config or --detector, not both");
   YAML::Node detector_config;
+  if (!detector_type.empty()) detector_config["type"] = detector_type;
   if (!config_path.empty()) {
     YAML::Node root;
     try {
@@ -130,7 +140,8 @@ int runDetect(const std::vector<std::string>& args) {
       detector_config, config_path.empty() ? "detector" : config_path + ": detector");
 
   std::map<std::string, perception::SlotGroundTruth> truth_by_name;
-  if (!labels_path.empty())
+  const bool psdet_labels = !labels_path.empty() && fs::is_directory(labels_path);
+  if (!labels_path.empty() && !psdet_labels)
     for (const auto& labelled : perception::readPs2Annotations(labels_path))
       truth_by_name[labelled.file_name] = labelled.truth;
 
@@ -149,12 +160,18 @@ int runDetect(const std::vector<std::string>& args) {
     total_ms +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     const std::string name = fs::path(path).filename().string();
+    if (psdet_labels) {
+      const fs::path xml = fs::path(labels_path) / (fs::path(path).stem().string() + ".xml");
+      if (fs::is_regular_file(xml))
+        truth_by_name[name] = perception::readPsdetLabels(xml.string(), image.cols, image.rows);
+    }
+    // 10 px at 600 px: PSDet strips are 600 px long (192x600 label frame), PS2.0 600x600.
+    const double tolerance_px = perception::pointTolerancePx(std::max(image.cols, image.rows));
     for (const MarkingPoint& p : result.marking_points) writePointRow(csv, name, p);
     for (const SlotDetection& s : result.slots) writeSlotRow(csv, name, s);
     const auto truth = truth_by_name.find(name);
     cv::Mat annotated = perception::drawSlotDetections(image, result);
-    if (truth != truth_by_name.end())
-      drawTruth(annotated, truth->second, perception::pointTolerancePx(image.cols));
+    if (truth != truth_by_name.end()) drawTruth(annotated, truth->second, tolerance_px);
     const std::string stem = (fs::path(out_dir) / fs::path(path).stem()).string();
     writeImage(stem + "_detections.png", annotated);
     const auto* classical = dynamic_cast<const perception::ClassicalSlotDetector*>(detector.get());
@@ -166,7 +183,7 @@ int runDetect(const std::vector<std::string>& args) {
       if (truth == truth_by_name.end())
         ++unlabelled;
       else
-        metrics.add(result, truth->second, perception::pointTolerancePx(image.cols));
+        metrics.add(result, truth->second, tolerance_px);
     }
   }
   experiments::writeFileAtomically(fs::path(out_dir) / "detections.csv", csv.str());

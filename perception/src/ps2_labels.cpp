@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <opencv2/imgcodecs.hpp>
 #include <sstream>
 #include <stdexcept>
 
@@ -93,6 +94,19 @@ std::vector<Ps2LabelledImage> readPs2Annotations(const std::string& path) {
     images.push_back(std::move(image));
   }
   return images;
+}
+
+DetectionMetrics evaluateOnPs2Folder(const SlotDetector& detector, const std::string& folder,
+                                     double image_extent_m) {
+  DetectionMetrics metrics;
+  for (const Ps2LabelledImage& labelled : readPs2Annotations(folder + "/annotations.txt")) {
+    const std::string path = folder + "/" + labelled.file_name;
+    const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
+    if (image.empty()) throw std::runtime_error(path + ": cannot read image");
+    metrics.add(detector.detect(image, image_extent_m / image.cols), labelled.truth,
+                pointTolerancePx(image.cols));
+  }
+  return metrics;
 }
 
 }  // namespace vipsodom::perception

@@ -11,6 +11,7 @@
 
 #include "slot_detector_yaml_util.h"
 #include "vipsodom/perception/slot_detector_classical.h"
+#include "vipsodom/perception/slot_detector_learned.h"
 
 namespace vipsodom::perception {
 
@@ -103,6 +104,10 @@ Registry& registry() {
     r.factories["classical"] = [](const YAML::Node& config, const std::string& context) {
       return std::make_unique<ClassicalSlotDetector>(
           ClassicalSlotDetectorOptions::fromYaml(config, context));
+    };
+    r.factories["learned"] = [](const YAML::Node& config, const std::string& context) {
+      return std::make_unique<LearnedSlotDetector>(
+          LearnedSlotDetectorOptions::fromYaml(config, context));
     };
   });
   return r;

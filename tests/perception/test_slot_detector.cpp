@@ -695,15 +695,7 @@ TEST(ClassicalSlotDetector, RealPs2Sample) {
   const auto dir = sharedDataDir() / "ps2-sample";
   if (!std::filesystem::exists(dir / "annotations.txt"))
     GTEST_SKIP() << "PS2.0 sample not found at " << dir;
-  const auto labels = readPs2Annotations((dir / "annotations.txt").string());
-  ClassicalSlotDetector detector;
-  DetectionMetrics metrics;
-  for (const auto& labelled : labels) {
-    const cv::Mat image = cv::imread((dir / labelled.file_name).string(), cv::IMREAD_COLOR);
-    ASSERT_FALSE(image.empty()) << labelled.file_name;
-    metrics.add(detector.detect(image, 10.0 / image.cols), labelled.truth,
-                pointTolerancePx(image.cols));
-  }
+  const DetectionMetrics metrics = evaluateOnPs2Folder(ClassicalSlotDetector(), dir.string());
   std::cout << "PS2.0 sample (20 real images):\n" << metrics.report();
   // Measured with the defaults (2026-12-16, session 5): point precision 0.860, recall 0.755
   // (37 of 43 detections correct, 49 labelled); slots 0.905 / 0.679. Both of the issue's

@@ -24,4 +24,10 @@ struct Ps2LabelledImage {
 // Throws std::runtime_error naming the file and line on unreadable or malformed input.
 std::vector<Ps2LabelledImage> readPs2Annotations(const std::string& path);
 
+// Runs `detector` on every labelled image of a PS2.0-style folder (`folder`/annotations.txt
+// and the images it names; PS2.0 images cover 10 m) and scores it with the PS2.0 rule (10 px
+// at 600 px). Throws std::runtime_error naming a missing or unreadable file.
+DetectionMetrics evaluateOnPs2Folder(const SlotDetector& detector, const std::string& folder,
+                                     double image_extent_m = 10.0);
+
 }  // namespace vipsodom::perception

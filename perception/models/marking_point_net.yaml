@@ -30,4 +30,4 @@ training:
   transpose_probability: 0.3  # per batch: swap x and y (slot rows also run horizontally)
   positive_weight: 4.0    # BCE weight of the cells that hold a point
   offset_weight: 5.0
-  threads: 2
+  threads: 1              # measured: 2 OpenMP threads at nice 19 on a busy machine spin-wait, 10x the CPU for a 7x slower step

@@ -1,6 +1,6 @@
-// Per-frame time of the classical parking-slot detector on a 576x576 BEV (11.32 m): a drawn
-// row of perpendicular slots on textured ground, and (when present) a real PS2.0 image
-// resized to 576x576.
+// Per-frame time of the classical and the learned parking-slot detector on a 576x576 BEV
+// (11.32 m): a drawn row of perpendicular slots on textured ground, and (when present) a
+// real PS2.0 image resized to 576x576.
 #include <benchmark/benchmark.h>
 
 #include <cstdlib>
@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vipsodom/perception/slot_detector_classical.h"
+#include "vipsodom/perception/slot_detector_learned.h"
 
 namespace {
 
@@ -55,5 +56,28 @@ void BM_ClassicalSlotDetectorRealPs2At576(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(detector.detect(image, 10.0 / 576));
 }
 BENCHMARK(BM_ClassicalSlotDetectorRealPs2At576)->Unit(benchmark::kMillisecond);
+
+// The learned detector on the same drawn 576x576 frame (11.32 m): the network alone
+// (resampling to the training scale, inference, decoding) and the whole detector (plus the
+// classical line stage for branch directions and the slot inference). Run with
+// OPENCV_FOR_THREADS_NUM=1 (or taskset -c 0) for the one-core figure.
+void BM_LearnedMarkingPointNetwork576(benchmark::State& state) {
+  const cv::Mat image = drawnScene();
+  const vipsodom::perception::LearnedSlotDetector detector;
+  for (auto _ : state) benchmark::DoNotOptimize(detector.detectPoints(image, 11.32 / 576, 0.3));
+}
+BENCHMARK(BM_LearnedMarkingPointNetwork576)->Unit(benchmark::kMillisecond);
+
+void BM_LearnedSlotDetectorDrawn576(benchmark::State& state) {
+  const cv::Mat image = drawnScene();
+  const vipsodom::perception::LearnedSlotDetector detector;
+  for (auto _ : state) benchmark::DoNotOptimize(detector.detect(image, 11.32 / 576));
+}
+BENCHMARK(BM_LearnedSlotDetectorDrawn576)->Unit(benchmark::kMillisecond);
+
+void BM_LearnedSlotDetectorModelLoad(benchmark::State& state) {
+  for (auto _ : state) benchmark::DoNotOptimize(vipsodom::perception::LearnedSlotDetector());
+}
+BENCHMARK(BM_LearnedSlotDetectorModelLoad)->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "simulated_bev_frames.h"
 #include "vipsodom/datasets/lot_world.h"
 #include "vipsodom/datasets/sim_bev.h"
 #include "vipsodom/datasets/simulator.h"
@@ -614,7 +615,11 @@ TEST(ClassicalSlotDetector, IsScaleInvariant) {
 
 // --- simulator -------------------------------------------------------------------------
 
-TEST(ClassicalSlotDetector, SimulatedBevFrames) {
+// Declared in simulated_bev_frames.h (also scores the learned detector).
+
+}  // namespace
+
+DetectionMetrics simulatedBevFrameMetrics(const SlotDetector& detector, int* frames_out) {
   using namespace datasets;
   LotWorld world = makeLotLayout("lot1");
   populateLot(&world, LotOptions{}, 17, {});
@@ -623,7 +628,6 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
   const BevGeometry bev(bev_config);
   const Eigen::AlignedBox2d footprint(Eigen::Vector2d(-1.0, -0.95), Eigen::Vector2d(3.9, 0.95));
   const BevRenderer renderer(world, rig, bev, footprint);
-  ClassicalSlotDetector detector;
   DetectionMetrics metrics;
   int frames = 0;
   // Drive past slots of every row: the car 3.2 m in front of a slot entrance, along the row.
@@ -672,6 +676,15 @@ TEST(ClassicalSlotDetector, SimulatedBevFrames) {
     metrics.add(detector.detect(image, bev.metresPerPixel()), truth, pointTolerancePx(bev.width()));
     ++frames;
   }
+  *frames_out = frames;
+  return metrics;
+}
+
+namespace {
+
+TEST(ClassicalSlotDetector, SimulatedBevFrames) {
+  int frames = 0;
+  const DetectionMetrics metrics = simulatedBevFrameMetrics(ClassicalSlotDetector(), &frames);
   ASSERT_GE(frames, 5);
   std::cout << "simulated BEV frames:\n" << metrics.report();
   EXPECT_GE(metrics.pointPrecision(), 0.95) << metrics.report();

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <opencv2/imgcodecs.hpp>
 
+#include "simulated_bev_frames.h"
 #include "vipsodom/perception/detection_metrics.h"
 #include "vipsodom/perception/ps2_labels.h"
 #include "vipsodom/perception/psdet_labels.h"
@@ -172,6 +173,15 @@ TEST(LearnedSlotDetector, RealPs2SampleRegressionBound) {
   std::cout << "learned detector, PS2.0 sample (20 real images, never trained on):\n"
             << metrics.report();
   // MEASURED_BOUNDS
+}
+
+// Simulated frames are not in the training data either (PSDet only).
+TEST(LearnedSlotDetector, SimulatedBevFramesRegressionBound) {
+  int frames = 0;
+  const DetectionMetrics metrics = simulatedBevFrameMetrics(LearnedSlotDetector(), &frames);
+  ASSERT_GE(frames, 5);
+  std::cout << "learned detector, simulated BEV frames:\n" << metrics.report();
+  // SIM_BOUNDS
 }
 
 }  // namespace

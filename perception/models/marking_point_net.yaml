@@ -21,7 +21,7 @@ data:
   # recorded there, go to the same split, so no scene is in training and validation.
   validation_locations: [tf, bq, ck]
 training:
-  steps: 1800
+  steps: 6300
   batch: 16
   learning_rate: 0.002
   weight_decay: 0.0001

@@ -172,7 +172,15 @@ TEST(LearnedSlotDetector, RealPs2SampleRegressionBound) {
   const DetectionMetrics metrics = evaluateOnPs2Folder(LearnedSlotDetector(), dir.string());
   std::cout << "learned detector, PS2.0 sample (20 real images, never trained on):\n"
             << metrics.report();
-  // MEASURED_BOUNDS
+  // Regression bound, not the target (0.95 / 0.90, not reached). Measured with the
+  // committed model (6,300 steps, 2026-12-17): points 33 of 105 detections correct, 49
+  // labelled: precision 0.314, recall 0.673; slots 1.000 / 0.214 (6 of 28). The bounds leave
+  // room for ~3 points to move with another OpenCV build's rounding near the threshold.
+  // The misses and false points: shadow edges, tiles, drain grates and painted lane lines
+  // (PSDet has few of them), faint far-field paint.
+  EXPECT_GE(metrics.pointPrecision(), 0.25) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.60) << metrics.report();
+  EXPECT_LT(metrics.meanPointErrorPx(), 3.5) << metrics.report();
 }
 
 // Simulated frames are not in the training data either (PSDet only).
@@ -181,7 +189,11 @@ TEST(LearnedSlotDetector, SimulatedBevFramesRegressionBound) {
   const DetectionMetrics metrics = simulatedBevFrameMetrics(LearnedSlotDetector(), &frames);
   ASSERT_GE(frames, 5);
   std::cout << "learned detector, simulated BEV frames:\n" << metrics.report();
-  // SIM_BOUNDS
+  // Regression bound: measured 68 of 88 detections correct, 89 labelled (precision 0.773,
+  // recall 0.764); slots 0.754 / 0.672 (committed model, 2026-12-17). The classical
+  // detector, developed on these frames, reaches 1.000 / 0.955.
+  EXPECT_GE(metrics.pointPrecision(), 0.70) << metrics.report();
+  EXPECT_GE(metrics.pointRecall(), 0.70) << metrics.report();
 }
 
 }  // namespace

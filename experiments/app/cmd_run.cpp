@@ -15,6 +15,7 @@
 
 #include "cli_command.h"
 #include "vipsodom/experiments/method_config.h"
+#include "vipsodom/experiments/result_cache.h"
 #include "vipsodom/experiments/run.h"
 
 namespace po = boost::program_options;
@@ -27,7 +28,7 @@ namespace ex = vipsodom::experiments;
 int runRun(const std::vector<std::string>& args) {
   po::options_description options("run options");
   std::string dataset, sim, sim_config, trajectory_file, sim_effect, bag, topic_map, method, out,
-      alignment = "posyaw";
+      cache, alignment = "posyaw";
   std::uint64_t seed = 1;
   std::vector<std::string> sets;
   double max_dt = 0.01;
@@ -59,7 +60,10 @@ int runRun(const std::vector<std::string>& args) {
       "skip-complete", po::bool_switch(),
       "do nothing when RUN_DIR already holds a complete run (for job lists)")(
       "timeout", po::value<double>()->default_value(0.0),
-      "wall-clock limit in seconds (0 = none); past it the run is recorded as fail");
+      "wall-clock limit in seconds (0 = none); past it the run is recorded as fail")(
+      "cache", po::value<std::string>(&cache),
+      "content-keyed cache folder of simulated data and completed runs (result_cache.h); "
+      "`sweep` passes RESULTS/.cache");
   po::variables_map vm;
   if (!parseArguments(
           "run",
@@ -67,7 +71,7 @@ int runRun(const std::vector<std::string>& args) {
           "--bag BAG --topics MAP.yaml) [--seed K] [--sim-config FILE [--sim-effect NAME]] "
           "--method NAME|FILE [--set key=value]... --out RUN_DIR "
           "[--alignment posyaw] [--max-dt 0.01] [--profile] [--skip-complete] "
-          "[--timeout S]",
+          "[--timeout S] [--cache DIR]",
           options, {}, args, vm)) {
     return 0;
   }
@@ -114,6 +118,16 @@ int runRun(const std::vector<std::string>& args) {
     request.id.seed = static_cast<int>(seed);
   }
 
+  // An identical run (same program, method config, data and evaluation) already computed:
+  // its result, without running again (--profile always runs, it is about this run's timing).
+  if (!cache.empty() && !vm["profile"].as<bool>() && ex::restoreCachedRun(cache, request, out)) {
+    const ex::RunMetrics m = ex::readRunMetrics(std::filesystem::path(out) / ex::kMetricsFile);
+    std::printf("run: %s on %s: %s (reused an identical run from %s) -> %s\n",
+                request.method.name.c_str(), request.source.describe().c_str(),
+                ex::toString(m.status).c_str(), cache.c_str(), out.c_str());
+    return 0;
+  }
+
   // --timeout: a watchdog records the run as failed (as `vipsodom sweep` does for a run past
   // its timeout) and ends the process; whoever of it and the run finishes first writes.
   std::atomic<bool> finished{false};
@@ -156,7 +170,7 @@ int runRun(const std::vector<std::string>& args) {
   ex::RunResult result;
   try {
     const auto load_start = std::chrono::steady_clock::now();
-    const datasets::Dataset data = ex::loadDataSource(request.source);
+    const datasets::Dataset data = ex::loadDataSourceCached(request.source, cache);
     const double load_seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - load_start).count();
     result = ex::executeRun(request, data, load_seconds);
@@ -175,6 +189,7 @@ int runRun(const std::vector<std::string>& args) {
   }
   stopWatchdog();
   ex::writeRunDirectory(out, result);
+  if (!cache.empty()) ex::storeRunInCache(cache, request, out);
 
   const ex::RunMetrics& m = result.metrics;
   if (m.status == ex::RunStatus::kOk && m.evaluated) {

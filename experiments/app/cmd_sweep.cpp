@@ -37,20 +37,35 @@ int runSweepCommand(const std::vector<std::string>& args) {
       "timeout", po::value<double>(&timeout_s),
       "per-run wall-clock limit in seconds (default: the sweep's timeout_s, else none)")(
       "progress", po::value<std::string>()->default_value("auto"),
-      "auto | bar | lines (auto: a bar on a terminal, lines otherwise)");
+      "auto | bar | lines (auto: a bar on a terminal, lines otherwise)")(
+      "cache", po::value<std::string>(),
+      "cache of simulated data and completed runs shared by the runs (default RESULTS/.cache)")(
+      "no-cache", po::bool_switch(), "simulate and compute every run afresh");
   po::positional_options_description positional;
   positional.add("sweep", 1);
   po::variables_map vm;
-  if (!parseArguments("sweep",
-                      "SWEEP.yaml|NAME [--jobs|-j N] [--results DIR] [--emit-jobs FILE] "
-                      "[--dry-run] [--timeout S] [--progress auto|bar|lines]",
-                      options, positional, args, vm)) {
+  if (!parseArguments(
+          "sweep",
+          "SWEEP.yaml|NAME [--jobs|-j N] [--results DIR] [--emit-jobs FILE] "
+          "[--dry-run] [--timeout S] [--progress auto|bar|lines] [--cache DIR | --no-cache]",
+          options, positional, args, vm)) {
     return 0;
   }
   const ex::SweepConfig config = ex::loadSweepConfig(ex::resolveSweepPath(sweep));
   std::vector<ex::SweepJob> grid = ex::expandSweep(config, results);
   if (timeout_s >= 0) {
     for (ex::SweepJob& job : grid) job.timeout_s = timeout_s;  // --timeout wins over timeout_s
+  }
+  if (vm.count("cache") && vm["no-cache"].as<bool>())
+    throw std::invalid_argument("give --cache DIR or --no-cache, not both");
+  if (!vm["no-cache"].as<bool>()) {
+    // Simulations and identical runs computed once per results root (result_cache.h).
+    const std::filesystem::path cache =
+        std::filesystem::absolute(vm.count("cache")
+                                      ? vm["cache"].as<std::string>()
+                                      : (std::filesystem::path(results) / ".cache").string())
+            .lexically_normal();
+    for (ex::SweepJob& job : grid) job.cache_directory = cache;
   }
   const std::string executable = ex::currentExecutable();
 

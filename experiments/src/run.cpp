@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
@@ -71,23 +72,6 @@ std::string logText(const RunRequest& request, const RunResult& result) {
   return text;
 }
 
-// FNV-1a (64 bit) of a file's bytes: identifies a simulator config's content (not a
-// cryptographic hash; it tells two configs apart, it does not defend against forgery).
-std::string fileHash(const std::string& path) {
-  std::FILE* in = std::fopen(path.c_str(), "rb");
-  if (!in) return "unreadable";
-  std::uint64_t hash = 14695981039346656037ull;
-  int c = 0;
-  while ((c = std::fgetc(in)) != EOF) {
-    hash ^= static_cast<unsigned char>(c);
-    hash *= 1099511628211ull;
-  }
-  std::fclose(in);
-  char text[32];
-  std::snprintf(text, sizeof(text), "fnv1a64:%016llx", static_cast<unsigned long long>(hash));
-  return text;
-}
-
 // The `run:` block of config.yaml: what the method ran on and with which program, so that a
 // run folder describes itself (loadMethodConfig removes the block again).
 YAML::Node runMetadata(const RunRequest& request) {
@@ -110,7 +94,7 @@ YAML::Node runMetadata(const RunRequest& request) {
       data["sim_config"] = "built-in (datasets::SimConfig defaults of this program version)";
     } else {
       data["sim_config"] = request.source.sim_config;
-      data["sim_config_hash"] = fileHash(request.source.sim_config);
+      data["sim_config_hash"] = fileContentHash(request.source.sim_config);
     }
   }
   run["data"] = data;
@@ -125,6 +109,34 @@ void fail(RunMetrics& metrics, const std::string& reason) {
 }
 
 }  // namespace
+
+// FNV-1a (64 bit): identifies a content (not a cryptographic hash; it tells two contents
+// apart, it does not defend against forgery).
+std::string contentKey(const std::string& text) {
+  std::uint64_t hash = 14695981039346656037ull;
+  for (const char c : text) {
+    hash ^= static_cast<unsigned char>(c);
+    hash *= 1099511628211ull;
+  }
+  char key[32];
+  std::snprintf(key, sizeof(key), "fnv1a64:%016llx", static_cast<unsigned long long>(hash));
+  return key;
+}
+
+std::string fileContentHash(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return "unreadable";
+  std::ostringstream content;
+  content << in.rdbuf();
+  return contentKey(content.str());
+}
+
+std::string runConfigYaml(const RunRequest& request) {
+  YAML::Node stored = YAML::Clone(request.method.resolved.IsDefined() ? request.method.resolved
+                                                                      : request.method.config);
+  stored[kRunMetadataKey] = runMetadata(request);
+  return resolvedConfigYaml(stored, configHeader(request));
+}
 
 std::string DataSource::describe() const {
   if (kind == Kind::kDirectory) return "dataset:" + directory;
@@ -305,10 +317,7 @@ RunResult executeRun(const RunRequest& request, const datasets::Dataset& dataset
   metrics.alignment = toString(request.evaluation.alignment);
   metrics.data_source = request.source.describe();
   result.load_seconds = load_seconds;
-  YAML::Node stored = YAML::Clone(request.method.resolved.IsDefined() ? request.method.resolved
-                                                                      : request.method.config);
-  stored[kRunMetadataKey] = runMetadata(request);
-  result.config_yaml = resolvedConfigYaml(stored, configHeader(request));
+  result.config_yaml = runConfigYaml(request);
 
   const Clock::time_point estimator_start = Clock::now();
   // Config errors propagate: they are the user's to fix, not a result of the method.

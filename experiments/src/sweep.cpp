@@ -317,6 +317,7 @@ std::vector<std::string> SweepJob::runArguments() const {
     std::snprintf(text, sizeof(text), "%g", timeout_s);
     args.insert(args.end(), {"--timeout", text});
   }
+  if (!cache_directory.empty()) args.insert(args.end(), {"--cache", cache_directory.string()});
   return args;
 }
 

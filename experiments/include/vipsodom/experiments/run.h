@@ -105,6 +105,14 @@ RunResult executeRun(const RunRequest& request, const datasets::Dataset& dataset
                      double load_seconds = 0.0,
                      const EstimatorFactory& factory = defaultEstimatorFactory());
 
+// The config.yaml text of a run of `request`: the resolved method config with its `run:` block.
+std::string runConfigYaml(const RunRequest& request);
+// "fnv1a64:<16 hex>" of `text` (not cryptographic: it tells contents apart, e.g. names cache
+// entries whose identity text then decides, result_cache.h).
+std::string contentKey(const std::string& text);
+// contentKey of a file's bytes ("unreadable" when it cannot be read).
+std::string fileContentHash(const std::string& path);
+
 // Writes the run directory (see the file list above); metrics.json last.
 void writeRunDirectory(const std::filesystem::path& directory, const RunResult& result);
 

@@ -90,6 +90,8 @@ struct SweepJob {
   std::string alignment;
   std::string resolved_config_yaml;  // for the failure record of a crashed run
   double timeout_s = 0.0;            // the sweep's timeout_s, passed on as `run --timeout`
+  // Passed on as `run --cache` (result_cache.h); empty: no cache.
+  std::filesystem::path cache_directory;
   // Arguments of `vipsodom run` (without the executable).
   std::vector<std::string> runArguments() const;
 };

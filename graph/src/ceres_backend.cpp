@@ -186,7 +186,7 @@ SolveSummary CeresBackend::solve(const FactorGraph& graph, Values& values,
                                  const std::set<Key>& constant_keys) {
   SolveSummary summary;
   synchronize(graph, values, constant_keys);
-  summary.cost_by_kind_before = graph.errorByKind(values);
+  if (options_.cost_by_kind) summary.cost_by_kind_before = graph.errorByKind(values);
   if (graph.empty()) {
     summary.usable = true;
     return summary;
@@ -201,7 +201,7 @@ SolveSummary CeresBackend::solve(const FactorGraph& graph, Values& values,
   summary.termination = ceres::TerminationTypeToString(ceres_summary.termination_type) +
                         std::string(": ") + ceres_summary.message;
   summary.brief_report = ceres_summary.BriefReport();
-  summary.cost_by_kind_after = graph.errorByKind(values);
+  if (options_.cost_by_kind) summary.cost_by_kind_after = graph.errorByKind(values);
   return summary;
 }
 

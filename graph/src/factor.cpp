@@ -1,6 +1,7 @@
 #include "vipsodom/graph/factor.h"
 
 #include <stdexcept>
+#include <vector>
 
 namespace vipsodom {
 namespace {
@@ -21,18 +22,29 @@ class WhitenedCostFunction : public ceres::CostFunction {
                 double** jacobians) const override {
     const int dim = num_residuals();
     const auto& sizes = parameter_block_sizes();
-    Eigen::VectorXd raw(dim);
-    std::vector<RowMajorMatrix> raw_jacobians;
-    std::vector<double*> raw_pointers(sizes.size(), nullptr);
+    // Raw residual and Jacobians go to a per-thread scratch buffer that only grows: Ceres calls
+    // this for every residual block at every iteration, and allocating here was ~8 % of a
+    // window solve (perf, lot1/round vips). The products below are the same Eigen expressions
+    // as with owned matrices, so the results are the same to the bit.
+    thread_local std::vector<double> scratch;
+    thread_local std::vector<double*> raw_pointers;
+    std::size_t needed = static_cast<std::size_t>(dim);
     if (jacobians) {
-      raw_jacobians.resize(sizes.size());
+      for (std::size_t i = 0; i < sizes.size(); ++i)
+        if (jacobians[i]) needed += static_cast<std::size_t>(dim) * sizes[i];
+    }
+    if (scratch.size() < needed) scratch.resize(needed);
+    raw_pointers.assign(sizes.size(), nullptr);
+    double* next = scratch.data() + dim;
+    if (jacobians) {
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         if (!jacobians[i]) continue;
-        raw_jacobians[i].resize(dim, sizes[i]);
-        raw_pointers[i] = raw_jacobians[i].data();
+        raw_pointers[i] = next;
+        next += static_cast<std::size_t>(dim) * sizes[i];
       }
     }
-    if (!factor_->evaluateUnwhitened(parameters, raw.data(),
+    const Eigen::Map<const Eigen::VectorXd> raw(scratch.data(), dim);
+    if (!factor_->evaluateUnwhitened(parameters, scratch.data(),
                                      jacobians ? raw_pointers.data() : nullptr)) {
       return false;
     }
@@ -41,7 +53,8 @@ class WhitenedCostFunction : public ceres::CostFunction {
     if (jacobians) {
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         if (!jacobians[i]) continue;
-        Eigen::Map<RowMajorMatrix>(jacobians[i], dim, sizes[i]) = W * raw_jacobians[i];
+        Eigen::Map<RowMajorMatrix>(jacobians[i], dim, sizes[i]) =
+            W * Eigen::Map<const RowMajorMatrix>(raw_pointers[i], dim, sizes[i]);
       }
     }
     return true;

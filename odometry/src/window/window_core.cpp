@@ -51,6 +51,9 @@ WindowCore::WindowCore(const SlidingWindowConfig& config, const datasets::Datase
       graph_(config.backend.mode == "batch"),
       context_{dataset, config, rig_, graph_, window_},
       backend_(config.backend.solver) {
+  SolverOptions solver = backend_.options();
+  solver.cost_by_kind = false;  // never read here; saves two evaluations of the graph per frame
+  backend_.setOptions(solver);
   modules_ = createWindowModules(config, dataset, rig_);
   for (const auto& module : modules_) {
     if (!module->isMotionModel()) continue;

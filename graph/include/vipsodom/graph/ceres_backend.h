@@ -35,6 +35,10 @@ struct SolverOptions {
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
   bool verbose = false;  // Ceres' per-iteration progress to stdout
+  // Fill SolveSummary::cost_by_kind_before/after. It costs two extra evaluations of every
+  // factor per solve, so the sliding window (which never reads them) turns it off. Not a YAML
+  // key: it changes no result.
+  bool cost_by_kind = true;
 
   // Reads the keys above from a map (`backend.solver` in configs); unknown keys and values
   // are errors naming the key and the accepted values.

@@ -49,12 +49,26 @@ class WhitenedCostFunction : public ceres::CostFunction {
       return false;
     }
     const Eigen::MatrixXd& W = factor_->noiseModel().sqrtInformation();
-    Eigen::Map<Eigen::VectorXd>(residuals, dim) = W * raw;
+    // Most noise models are diagonal; as a dense product W · J was 11 % of a whole vips run
+    // (callgrind). Scaling the rows gives the same values: the dense sum adds only exact zeros
+    // to the one product W_ii·J_ij (a zero's sign may differ, no value does).
+    const bool diagonal = W.isDiagonal(0.0);
+    if (diagonal) {
+      const auto w = W.diagonal().array();
+      Eigen::Map<Eigen::VectorXd>(residuals, dim) = (w * raw.array()).matrix();
+    } else {
+      Eigen::Map<Eigen::VectorXd>(residuals, dim) = W * raw;
+    }
     if (jacobians) {
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         if (!jacobians[i]) continue;
-        Eigen::Map<RowMajorMatrix>(jacobians[i], dim, sizes[i]) =
-            W * Eigen::Map<const RowMajorMatrix>(raw_pointers[i], dim, sizes[i]);
+        const Eigen::Map<const RowMajorMatrix> raw_jacobian(raw_pointers[i], dim, sizes[i]);
+        Eigen::Map<RowMajorMatrix> jacobian(jacobians[i], dim, sizes[i]);
+        if (diagonal) {
+          jacobian = W.diagonal().asDiagonal() * raw_jacobian;
+        } else {
+          jacobian = W * raw_jacobian;
+        }
       }
     }
     return true;

@@ -1,6 +1,7 @@
 #include "vipsodom/graph/factor.h"
 
 #include <stdexcept>
+#include <vector>
 
 namespace vipsodom {
 namespace {
@@ -21,27 +22,53 @@ class WhitenedCostFunction : public ceres::CostFunction {
                 double** jacobians) const override {
     const int dim = num_residuals();
     const auto& sizes = parameter_block_sizes();
-    Eigen::VectorXd raw(dim);
-    std::vector<RowMajorMatrix> raw_jacobians;
-    std::vector<double*> raw_pointers(sizes.size(), nullptr);
+    // Raw residual and Jacobians go to a per-thread scratch buffer that only grows: Ceres calls
+    // this for every residual block at every iteration, and allocating here was ~8 % of a
+    // window solve (perf, lot1/round vips). The products below are the same Eigen expressions
+    // as with owned matrices, so the results are the same to the bit.
+    thread_local std::vector<double> scratch;
+    thread_local std::vector<double*> raw_pointers;
+    std::size_t needed = static_cast<std::size_t>(dim);
     if (jacobians) {
-      raw_jacobians.resize(sizes.size());
+      for (std::size_t i = 0; i < sizes.size(); ++i)
+        if (jacobians[i]) needed += static_cast<std::size_t>(dim) * sizes[i];
+    }
+    if (scratch.size() < needed) scratch.resize(needed);
+    raw_pointers.assign(sizes.size(), nullptr);
+    double* next = scratch.data() + dim;
+    if (jacobians) {
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         if (!jacobians[i]) continue;
-        raw_jacobians[i].resize(dim, sizes[i]);
-        raw_pointers[i] = raw_jacobians[i].data();
+        raw_pointers[i] = next;
+        next += static_cast<std::size_t>(dim) * sizes[i];
       }
     }
-    if (!factor_->evaluateUnwhitened(parameters, raw.data(),
+    const Eigen::Map<const Eigen::VectorXd> raw(scratch.data(), dim);
+    if (!factor_->evaluateUnwhitened(parameters, scratch.data(),
                                      jacobians ? raw_pointers.data() : nullptr)) {
       return false;
     }
     const Eigen::MatrixXd& W = factor_->noiseModel().sqrtInformation();
-    Eigen::Map<Eigen::VectorXd>(residuals, dim) = W * raw;
+    // Most noise models are diagonal; as a dense product W · J was 11 % of a whole vips run
+    // (callgrind). Scaling the rows gives the same values: the dense sum adds only exact zeros
+    // to the one product W_ii·J_ij (a zero's sign may differ, no value does).
+    const bool diagonal = W.isDiagonal(0.0);
+    if (diagonal) {
+      const auto w = W.diagonal().array();
+      Eigen::Map<Eigen::VectorXd>(residuals, dim) = (w * raw.array()).matrix();
+    } else {
+      Eigen::Map<Eigen::VectorXd>(residuals, dim) = W * raw;
+    }
     if (jacobians) {
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         if (!jacobians[i]) continue;
-        Eigen::Map<RowMajorMatrix>(jacobians[i], dim, sizes[i]) = W * raw_jacobians[i];
+        const Eigen::Map<const RowMajorMatrix> raw_jacobian(raw_pointers[i], dim, sizes[i]);
+        Eigen::Map<RowMajorMatrix> jacobian(jacobians[i], dim, sizes[i]);
+        if (diagonal) {
+          jacobian = W.diagonal().asDiagonal() * raw_jacobian;
+        } else {
+          jacobian = W * raw_jacobian;
+        }
       }
     }
     return true;

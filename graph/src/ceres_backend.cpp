@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cmath>
 #include <stdexcept>
 
 namespace vipsodom {
@@ -182,9 +183,28 @@ void CeresBackend::synchronize(const FactorGraph& graph, Values& values,
   }
 }
 
+std::optional<Key> CeresBackend::firstNonFiniteVariable(const FactorGraph& graph,
+                                                        const Values& values) {
+  for (const Key key : graph.keys()) {
+    if (!values.exists(key)) continue;  // synchronize reports the missing variable
+    const double* block = values.data(key);
+    const int size = values.type(key).ambient_size;
+    for (int i = 0; i < size; ++i)
+      if (!std::isfinite(block[i])) return key;
+  }
+  return std::nullopt;
+}
+
 SolveSummary CeresBackend::solve(const FactorGraph& graph, Values& values,
                                  const std::set<Key>& constant_keys) {
   SolveSummary summary;
+  // Ceres aborts the process (a CHECK in its manifold code) on a non-finite parameter; a
+  // NaN or infinite start (e.g. propagated from an absurd sensor value) is an unusable solve.
+  if (const auto key = firstNonFiniteVariable(graph, values)) {
+    summary.usable = false;
+    summary.termination = "non-finite value of " + keyToString(*key) + " before the solve";
+    return summary;
+  }
   synchronize(graph, values, constant_keys);
   summary.cost_by_kind_before = graph.errorByKind(values);
   if (graph.empty()) {

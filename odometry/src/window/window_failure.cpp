@@ -11,6 +11,12 @@ double rotationAngleDeg(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b
   return Eigen::AngleAxisd(a.conjugate() * b).angle() * 180.0 / M_PI;
 }
 
+bool isFinite(const BodyState& state) {
+  return state.pose.translation.allFinite() && state.pose.rotation.coeffs().allFinite() &&
+         state.speed_bias.velocity.allFinite() && state.speed_bias.accel_bias.allFinite() &&
+         state.speed_bias.gyro_bias.allFinite();
+}
+
 }  // namespace
 
 std::string WindowCore::detectFailure(const SolveSummary& summary, const Pose3& predicted,
@@ -58,8 +64,12 @@ void WindowCore::handleFailure(double t, const std::string& reason) {
     return;
   }
   // Restart from the last good state, propagated to now by the motion model.
-  if (has_output_ && t > last_output_t_ && motion_->covers(last_output_t_, t))
-    last_good_ = motion_->propagate(last_good_, last_output_t_, t);
+  // A propagation through corrupt motion data (e.g. an absurd IMU value) is not a state to
+  // restart from: the last good state is kept unpropagated then.
+  if (has_output_ && t > last_output_t_ && motion_->covers(last_output_t_, t)) {
+    const BodyState propagated = motion_->propagate(last_good_, last_output_t_, t);
+    if (isFinite(propagated)) last_good_ = propagated;
+  }
   // Before the first good frame the restart state is the initialization itself.
   has_restart_state_ = has_output_;
   clearWindow();

@@ -11,6 +11,7 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -75,6 +76,8 @@ class CeresBackend {
 
  private:
   void synchronize(const FactorGraph& graph, Values& values, const std::set<Key>& constant_keys);
+  // The first variable of the graph holding a NaN or an infinity, if any.
+  static std::optional<Key> firstNonFiniteVariable(const FactorGraph& graph, const Values& values);
 
   SolverOptions options_;
   std::unique_ptr<ceres::Problem> problem_;

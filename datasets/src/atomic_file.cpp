@@ -1,6 +1,7 @@
 #include "vipsodom/datasets/atomic_file.h"
 
 #include <fcntl.h>
+#include <stdio.h>  // renameat2 (glibc >= 2.28)
 #include <unistd.h>
 
 #include <atomic>
@@ -62,7 +63,58 @@ void syncDirectory(const fs::path& directory) {
   ::close(fd);
 }
 
+std::atomic<unsigned>& temporaryCounter() {
+  static std::atomic<unsigned> counter{0};
+  return counter;
+}
+
+fs::path temporarySibling(const fs::path& path) {
+  const fs::path directory = path.has_parent_path() ? path.parent_path() : fs::path(".");
+  return directory / ("." + path.filename().string() + kTemporaryMarker +
+                      std::to_string(::getpid()) + "." + std::to_string(temporaryCounter()++));
+}
+
 }  // namespace
+
+void writeDirectoryAtomically(const fs::path& directory,
+                              const std::function<void(const fs::path&)>& fill,
+                              const std::vector<std::string>& carried_over) {
+  const fs::path target = directory.filename().empty() ? directory.parent_path() : directory;
+  const fs::path parent = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  fs::create_directories(parent);
+  const fs::path staging = temporarySibling(target);
+  std::error_code ignored;
+  try {
+    if (!fs::create_directory(staging)) throw osError(staging, "cannot create staging directory");
+    fill(staging);
+    if (fs::is_directory(target)) {
+      for (const std::string& name : carried_over) {
+        if (fs::exists(target / name) && !fs::exists(staging / name))
+          fs::rename(target / name, staging / name);
+      }
+      if (::renameat2(AT_FDCWD, staging.c_str(), AT_FDCWD, target.c_str(), RENAME_EXCHANGE) != 0) {
+        // No exchange on this file system: move the old folder aside, then the new one in
+        // (a reader may find no folder for an instant, never a mixed one).
+        const fs::path old = temporarySibling(target);
+        if (::rename(target.c_str(), old.c_str()) != 0)
+          throw osError(target, "cannot move the old directory aside");
+        if (::rename(staging.c_str(), target.c_str()) != 0) {
+          ::rename(old.c_str(), target.c_str());
+          throw osError(target, "cannot move the new directory in");
+        }
+        fs::remove_all(old, ignored);
+      } else {
+        fs::remove_all(staging, ignored);  // now holds the old content
+      }
+    } else if (::rename(staging.c_str(), target.c_str()) != 0) {
+      throw osError(target, "cannot move the new directory in");
+    }
+  } catch (...) {
+    fs::remove_all(staging, ignored);
+    throw;
+  }
+  syncDirectory(parent);
+}
 
 void writeFileAtomically(const fs::path& path, const std::string& content) {
   const fs::path directory = path.has_parent_path() ? path.parent_path() : fs::path(".");
@@ -71,10 +123,7 @@ void writeFileAtomically(const fs::path& path, const std::string& content) {
                              "' does not exist");
   }
   // pid + per-process counter: concurrent writers (processes or threads) never share a file.
-  static std::atomic<unsigned> counter{0};
-  const fs::path temporary =
-      directory / ("." + path.filename().string() + kTemporaryMarker + std::to_string(::getpid()) +
-                   "." + std::to_string(counter++));
+  const fs::path temporary = temporarySibling(path);
   FileDescriptor fd(::open(temporary.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644));
   if (fd.get() < 0) throw osError(temporary, "cannot create temporary file");
   try {

@@ -74,6 +74,8 @@ std::vector<CsvRow> readCsv(const std::string& path, size_t expected_fields, int
   int number = 0;
   while (std::getline(in, line)) {
     ++number;
+    // A UTF-8 byte-order mark (spreadsheet exports) is not part of the first field.
+    if (number == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);
     if (number <= skip_lines) continue;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     const size_t first = line.find_first_not_of(" \t");
@@ -242,12 +244,27 @@ void checkKeys(const YAML::Node& node, const std::set<std::string>& allowed,
 double requireDouble(const YAML::Node& node, const std::string& key, const std::string& path,
                      const std::string& section) {
   if (!node[key]) throw DatasetFormatError(path, 0, section + ": missing key '" + key + "'");
+  double value = 0.0;
   try {
-    return node[key].as<double>();
+    value = node[key].as<double>();
   } catch (const YAML::Exception&) {
     throw DatasetFormatError(path, node[key].Mark().line + 1,
                              section + "." + key + ": expected a number");
   }
+  if (!std::isfinite(value))
+    throw DatasetFormatError(path, node[key].Mark().line + 1,
+                             section + "." + key + ": expected a finite number");
+  return value;
+}
+
+// A physical magnitude that cannot be negative (a noise density, a rate).
+double requireNonNegative(const YAML::Node& node, const std::string& key, const std::string& path,
+                          const std::string& section) {
+  const double value = requireDouble(node, key, path, section);
+  if (value < 0.0)
+    throw DatasetFormatError(path, node[key].Mark().line + 1,
+                             section + "." + key + ": expected a number >= 0");
+  return value;
 }
 
 // `R_b_o_xyzw: [qx, qy, qz, qw]`, a unit quaternion (as T_b_c's rotation_xyzw).
@@ -342,11 +359,12 @@ DatasetCalib readCalibYaml(const std::string& path) {
             {"rate_hz", "gyro_noise_density", "accel_noise_density", "gyro_random_walk",
              "accel_random_walk"},
             path, "imu");
-  calib.imu_rate_hz = requireDouble(imu, "rate_hz", path, "imu");
-  calib.imu.gyro_noise_density = requireDouble(imu, "gyro_noise_density", path, "imu");
-  calib.imu.accel_noise_density = requireDouble(imu, "accel_noise_density", path, "imu");
-  calib.imu.gyro_random_walk = requireDouble(imu, "gyro_random_walk", path, "imu");
-  calib.imu.accel_random_walk = requireDouble(imu, "accel_random_walk", path, "imu");
+  // 0 is a noise-free simulation's value; a negative density has no meaning.
+  calib.imu_rate_hz = requireNonNegative(imu, "rate_hz", path, "imu");
+  calib.imu.gyro_noise_density = requireNonNegative(imu, "gyro_noise_density", path, "imu");
+  calib.imu.accel_noise_density = requireNonNegative(imu, "accel_noise_density", path, "imu");
+  calib.imu.gyro_random_walk = requireNonNegative(imu, "gyro_random_walk", path, "imu");
+  calib.imu.accel_random_walk = requireNonNegative(imu, "accel_random_walk", path, "imu");
   if (root["wheel"]) {
     const YAML::Node wheel = root["wheel"];
     checkKeys(wheel,
@@ -374,7 +392,14 @@ DatasetCalib readCalibYaml(const std::string& path) {
   if (root["camera_rate_hz"])
     calib.camera_rate_hz = requireDouble(root, "camera_rate_hz", path, "calib");
   if (root["bev_rate_hz"]) calib.bev_rate_hz = requireDouble(root, "bev_rate_hz", path, "calib");
-  if (root["gravity"]) calib.gravity = requireDouble(root, "gravity", path, "calib");
+  if (root["gravity"]) {
+    calib.gravity = requireDouble(root, "gravity", path, "calib");
+    // Earth's surface gravity lies in 9.76 .. 9.84 m/s²; the bounds only catch unit slips.
+    if (!(calib.gravity > 1.0 && calib.gravity < 20.0))
+      throw DatasetFormatError(
+          path, root["gravity"].Mark().line + 1,
+          "calib.gravity: expected m/s² (about 9.81), got " + std::to_string(calib.gravity));
+  }
   if (root["notes"]) {
     for (const auto& item : root["notes"])
       calib.notes[item.first.as<std::string>()] = item.second.as<std::string>();
@@ -535,6 +560,7 @@ Dataset readDataset(const std::string& directory) {
                toDouble(path, row, 6, "az")};
     d.imu.push_back(s);
   }
+  if (d.imu.empty()) throw DatasetFormatError(path, 0, "no IMU samples (every method needs them)");
 
   path = (dir / "wheel.csv").string();
   if (fs::exists(path)) {

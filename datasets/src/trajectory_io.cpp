@@ -49,6 +49,8 @@ class LineReader {
   bool next(std::string_view& line) {
     while (std::getline(in_, buffer_)) {
       ++line_number_;
+      // A UTF-8 byte-order mark (files saved by some editors) is not part of the first field.
+      if (line_number_ == 1 && buffer_.rfind("\xEF\xBB\xBF", 0) == 0) buffer_.erase(0, 3);
       line = trim(buffer_);
       if (line.empty() || line.front() == '#') continue;
       return true;

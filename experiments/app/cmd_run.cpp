@@ -104,6 +104,7 @@ int runRun(const std::vector<std::string>& args) {
   request.source.sim_effect = sim_effect;
   if (!sim_effect.empty()) ex::simConfigOf(request.source);  // an unknown effect fails here
   request.evaluation.alignment = ex::parseAlignmentMode(alignment);
+  if (!(max_dt >= 0.0)) throw std::invalid_argument("--max-dt: expected seconds >= 0");
   request.evaluation.max_dt = max_dt;
   if (const auto id = ex::runIdFromDirectory(out)) {
     request.id = *id;

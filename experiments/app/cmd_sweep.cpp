@@ -11,6 +11,7 @@
 
 #include "cli_command.h"
 #include "vipsodom/experiments/atomic_file.h"
+#include "vipsodom/experiments/results_lock.h"
 #include "vipsodom/experiments/sweep.h"
 
 namespace po = boost::program_options;
@@ -24,7 +25,7 @@ int runSweepCommand(const std::vector<std::string>& args) {
   po::options_description options("sweep options");
   std::string sweep, results = "results", emit_jobs;
   int jobs = 0;
-  double timeout_s = -1.0;
+  double timeout_s = -1.0, wait_s = 0.0;
   options.add_options()("sweep", po::value<std::string>(&sweep)->required(),
                         "sweep config file, or a name in experiments/configs/sweeps/")(
       "jobs,j", po::value<int>(&jobs)->default_value(0),
@@ -36,6 +37,8 @@ int runSweepCommand(const std::vector<std::string>& args) {
       "dry-run", po::bool_switch(), "list the runs (run/skip) without running anything")(
       "timeout", po::value<double>(&timeout_s),
       "per-run wall-clock limit in seconds (default: the sweep's timeout_s, else none)")(
+      "wait", po::value<double>(&wait_s)->default_value(0.0),
+      "seconds to wait for another sweep holding RESULTS/<sweep name> (default: refuse)")(
       "progress", po::value<std::string>()->default_value("auto"),
       "auto | bar | lines (auto: a bar on a terminal, lines otherwise)");
   po::positional_options_description positional;
@@ -43,7 +46,7 @@ int runSweepCommand(const std::vector<std::string>& args) {
   po::variables_map vm;
   if (!parseArguments("sweep",
                       "SWEEP.yaml|NAME [--jobs|-j N] [--results DIR] [--emit-jobs FILE] "
-                      "[--dry-run] [--timeout S] [--progress auto|bar|lines]",
+                      "[--dry-run] [--timeout S] [--wait S] [--progress auto|bar|lines]",
                       options, positional, args, vm)) {
     return 0;
   }
@@ -65,6 +68,15 @@ int runSweepCommand(const std::vector<std::string>& args) {
               << " to run, " << grid.size() - missing << " complete\n";
     return 0;
   }
+  if (jobs < 0) throw std::invalid_argument("--jobs: expected a count >= 1 (0 = number of cores)");
+  if (vm.count("timeout") && timeout_s < 0)
+    throw std::invalid_argument("--timeout: expected seconds >= 0");
+  if (wait_s < 0) throw std::invalid_argument("--wait: expected seconds >= 0");
+  // One sweep at a time per results folder: a second one would compute every run again.
+  const ex::ResultsLock lock = ex::ResultsLock::acquire(
+      (std::filesystem::absolute(results) / config.name).lexically_normal(), wait_s);
+  if (!lock.staleHolder().empty())
+    std::cout << "sweep: took over a stale lock (" << lock.staleHolder() << ")\n";
   ex::writeSweepRecord(config, results);
   if (!emit_jobs.empty()) {
     std::string text;

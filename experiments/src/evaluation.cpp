@@ -9,6 +9,7 @@
 #include <numeric>
 #include <sstream>
 #include <stdexcept>
+#include <tuple>
 
 namespace vipsodom::experiments {
 
@@ -263,14 +264,15 @@ Similarity3 computeAlignment(const Trajectory& gt, const Trajectory& est, Alignm
     case AlignmentMode::kNone:
       return {};
     case AlignmentMode::kOrigin: {
-      requirePoses(est.size(), 1, mode);
+      // One pose aligned onto itself has an error of 0 by construction: not a measurement.
+      requirePoses(est.size(), 2, mode);
       Similarity3 S;
       S.R = (gt.front().q * est.front().q.conjugate()).toRotationMatrix();
       S.t = gt.front().p - S.R * est.front().p;
       return S;
     }
     case AlignmentMode::kPosYaw:
-      requirePoses(est.size(), 1, mode);
+      requirePoses(est.size(), 2, mode);  // as 'origin': one pose always aligns exactly
       return alignPositionYaw(positionsOf(est), positionsOf(gt));
     case AlignmentMode::kSe3:
     case AlignmentMode::kSim3: {
@@ -512,6 +514,18 @@ EvaluationResult evaluateTrajectory(const Trajectory& gt, const Trajectory& est,
       result.warnings.push_back(std::string("the ") + name + " has " + std::to_string(count) +
                                 " repeated timestamp" + (count == 1 ? "" : "s") +
                                 "; associating as evo does (the first of equal stamps is taken)");
+    }
+  }
+  // Stamps in another unit (ns against s) associate only by accident, at t = 0; say so.
+  const double gt_span = gt.back().t - gt.front().t, est_span = est.back().t - est.front().t;
+  for (const auto& [span, other, name] :
+       {std::tuple{gt_span, est_span, "ground truth"}, std::tuple{est_span, gt_span, "estimate"}}) {
+    if (other > 0.0 && span > 1e5 * other) {
+      std::ostringstream msg;
+      msg << "evaluation: the " << name << " spans " << span << " time units against " << other
+          << " s of the other: its timestamps look like nanoseconds or microseconds (expected "
+             "seconds)";
+      throw std::invalid_argument(msg.str());
     }
   }
   result.association =

@@ -383,21 +383,21 @@ fs::path writeRunResults(const fs::path& root, const RunId& id,
 fs::path writeRunFiles(const fs::path& directory, const datasets::Trajectory& trajectory,
                        const std::string& resolved_config_yaml, const RunMetrics& metrics,
                        const std::vector<std::pair<std::string, std::string>>& extra_files) {
-  fs::create_directories(directory);
-  const RunMetrics& stored = metrics;
-  // Re-running into an existing directory: drop the old completion marker first, so a crash
-  // between the files below cannot pair the old metrics with a new trajectory.
-  std::error_code ignored;
-  fs::remove(directory / kMetricsFile, ignored);
-  if (!trajectory.empty()) {
-    writeFileAtomically(directory / kTrajectoryFile, tumText(trajectory));
-  } else {
-    fs::remove(directory / kTrajectoryFile, ignored);  // no stale estimate beside a failure
-  }
-  writeFileAtomically(directory / kConfigFile, resolved_config_yaml);
-  writeFileAtomically(directory / kTimingsFile, timingsCsv(stored.timings));
-  for (const auto& [name, content] : extra_files) writeFileAtomically(directory / name, content);
-  writeFileAtomically(directory / kMetricsFile, toJson(stored));  // last: marks completion
+  // The whole folder is replaced at once, only after every file of the new run is written: a
+  // full disk or a crash mid-way leaves the previous complete run (or nothing), never a mix.
+  // console.txt is the sweep's log of the `vipsodom run` process writing this folder.
+  writeDirectoryAtomically(
+      directory,
+      [&](const fs::path& staging) {
+        if (!trajectory.empty())
+          writeFileAtomically(staging / kTrajectoryFile, tumText(trajectory));
+        writeFileAtomically(staging / kConfigFile, resolved_config_yaml);
+        writeFileAtomically(staging / kTimingsFile, timingsCsv(metrics.timings));
+        for (const auto& [name, content] : extra_files)
+          writeFileAtomically(staging / name, content);
+        writeFileAtomically(staging / kMetricsFile, toJson(metrics));  // marks completion
+      },
+      {"console.txt"});
   return directory;
 }
 

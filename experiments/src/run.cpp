@@ -316,6 +316,11 @@ RunResult executeRun(const RunRequest& request, const datasets::Dataset& dataset
       factory(request.method.config, request.method.context());
   try {
     result.output = estimator->run(dataset);
+  } catch (const std::invalid_argument&) {
+    // A dataset the method cannot use (no IMU samples, no wheel data, ...) is an input error
+    // (the estimators' convention, odometry/src/window/window_core.h): exit 2, nothing
+    // written, rather than a permanent `fail` cell in a sweep.
+    throw;
   } catch (const std::exception& error) {
     fail(metrics, std::string("estimator threw: ") + error.what());
   }

@@ -10,6 +10,7 @@
 #include <functional>
 #include <iosfwd>
 #include <string>
+#include <vector>
 
 namespace vipsodom::datasets {
 
@@ -26,5 +27,17 @@ void writeFileAtomically(const std::filesystem::path& path,
 // Prefix of the temporary files (".<name>.tmp."): a scanner can recognise files an interrupted
 // writer left behind.
 bool isAtomicWriteTemporary(const std::filesystem::path& path);
+
+// Writes a whole directory atomically: `fill` writes the new content into a fresh staging
+// directory beside `directory` (".<name>.tmp.<pid>.<n>"), and only when it returns is the
+// staging directory swapped with `directory` (renameat2 RENAME_EXCHANGE: one atomic step; a
+// plain rename where the directory does not exist yet) and the old content removed. A reader
+// therefore sees the complete old folder or the complete new one; if `fill` throws (a full
+// disk, say), the old folder is untouched and the staging directory is removed. Files of the
+// old folder named in `carried_over` (e.g. a console log another process is still writing)
+// are moved into the new folder when `fill` did not write them.
+void writeDirectoryAtomically(const std::filesystem::path& directory,
+                              const std::function<void(const std::filesystem::path&)>& fill,
+                              const std::vector<std::string>& carried_over = {});
 
 }  // namespace vipsodom::datasets

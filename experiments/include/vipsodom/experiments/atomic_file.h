@@ -6,6 +6,7 @@
 namespace vipsodom::experiments {
 
 using datasets::isAtomicWriteTemporary;
+using datasets::writeDirectoryAtomically;
 using datasets::writeFileAtomically;
 
 }  // namespace vipsodom::experiments

@@ -1,0 +1,142 @@
+// Issue 19: a run folder is replaced only by a complete new run; sweeps lock their results
+// folder; late usage errors are input errors; evaluation refuses measurements that are 0 by
+// construction.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fstream>
+
+#include "common/cli_testing.h"
+#include "test_table_fixture.h"
+#include "vipsodom/experiments/evaluation.h"
+#include "vipsodom/experiments/results_lock.h"
+#include "vipsodom/experiments/results_tree.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace vipsodom::experiments;
+using vipsodom::testing::cliPath;
+using vipsodom::testing::readAll;
+using vipsodom::testing::runCli;
+
+vipsodom::datasets::Trajectory line(int poses, double t0 = 0.0) {
+  vipsodom::datasets::Trajectory trajectory;
+  for (int i = 0; i < poses; ++i) {
+    vipsodom::datasets::StampedPose pose;
+    pose.t = t0 + 0.1 * i;
+    pose.p = Eigen::Vector3d(0.1 * i, 0.02 * i * i, 0.0);
+    trajectory.push_back(pose);
+  }
+  return trajectory;
+}
+
+TEST(RunFolder, AFailedRewriteLeavesTheCompleteOldRun) {
+  vipsodom::testing::TemporaryDirectory dir("run_folder");
+  const fs::path run = dir.path() / "s" / "m" / "lot1" / "t" / "seed1";
+  RunMetrics metrics = failedRun({"s", "m", "lot1", "t", 1}, "first");
+  writeRunFiles(run, line(5), "first: config\n", metrics, {{"log.txt", "first log\n"}});
+  ASSERT_TRUE(isRunComplete(run));
+  std::ofstream(run / "console.txt") << "console of the process writing this run\n";
+
+  // A write that fails half-way (here: an extra file into a missing folder, as a full disk
+  // would fail) must not touch the finished run.
+  metrics.failure_reason = "second";
+  EXPECT_THROW(writeRunFiles(run, line(7), "second: config\n", metrics,
+                             {{"log.txt", "second log\n"}, {"missing/x.txt", "never"}}),
+               std::exception);
+  ASSERT_TRUE(isRunComplete(run));
+  EXPECT_EQ(readRunMetrics(run / kMetricsFile).failure_reason, "first");
+  EXPECT_EQ(readAll(run / kConfigFile), "first: config\n");
+  EXPECT_EQ(readAll(run / "log.txt"), "first log\n");
+  for (const auto& entry : fs::directory_iterator(run.parent_path()))
+    EXPECT_EQ(entry.path().filename(), "seed1") << "staging left behind: " << entry.path();
+
+  // A complete rewrite replaces everything at once; files of the old run do not survive,
+  // except the console log of the writing process.
+  writeRunFiles(run, {}, "third: config\n", failedRun({"s", "m", "lot1", "t", 1}, "third"));
+  EXPECT_EQ(readRunMetrics(run / kMetricsFile).failure_reason, "third");
+  EXPECT_FALSE(fs::exists(run / kTrajectoryFile));
+  EXPECT_FALSE(fs::exists(run / "log.txt"));
+  EXPECT_EQ(readAll(run / "console.txt"), "console of the process writing this run\n");
+}
+
+TEST(ResultsLock, ASecondHolderIsRefusedWithTheHolderNamed) {
+  vipsodom::testing::TemporaryDirectory dir("results_lock");
+  const fs::path folder = dir.path() / "sweep";
+  {
+    const ResultsLock lock = ResultsLock::acquire(folder);
+    EXPECT_TRUE(lock.staleHolder().empty());
+    // Another process (flock locks belong to the open file; a child opens its own).
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      try {
+        ResultsLock::acquire(folder, 0.3);
+        ::_exit(0);  // wrongly got the lock
+      } catch (const std::runtime_error& error) {
+        const std::string what = error.what();
+        ::_exit(what.find("pid " + std::to_string(::getppid())) != std::string::npos ? 3 : 4);
+      }
+    }
+    int status = 0;
+    ASSERT_EQ(::waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 3) << "0: lock not exclusive, 4: holder not named";
+  }
+  // Released: the next sweep takes it, and nothing is reported stale.
+  EXPECT_TRUE(ResultsLock::acquire(folder).staleHolder().empty());
+
+  // A holder that died (SIGKILL: no clean release) leaves its text; the lock is taken over.
+  const pid_t dying = ::fork();
+  ASSERT_GE(dying, 0);
+  if (dying == 0) {
+    const ResultsLock lock = ResultsLock::acquire(folder);
+    ::kill(::getpid(), SIGKILL);
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(dying, &status, 0), dying);
+  const ResultsLock after = ResultsLock::acquire(folder);
+  EXPECT_NE(after.staleHolder().find("pid " + std::to_string(dying)), std::string::npos)
+      << after.staleHolder();
+}
+
+TEST(Evaluation, OnePoseOrStampsInNanosecondsAreErrorsNotAnAteOfZero) {
+  const auto gt = line(50);
+  for (const AlignmentMode mode : {AlignmentMode::kPosYaw, AlignmentMode::kOrigin}) {
+    EvaluationOptions options;
+    options.alignment = mode;
+    EXPECT_THROW(evaluateTrajectory(gt, line(1), options), std::invalid_argument) << toString(mode);
+    EXPECT_NO_THROW(evaluateTrajectory(gt, line(2), options)) << toString(mode);
+  }
+  auto ns = line(50);
+  for (auto& pose : ns) pose.t *= 1e9;
+  try {
+    evaluateTrajectory(gt, ns, {});
+    FAIL() << "an estimate in ns was evaluated";
+  } catch (const std::invalid_argument& error) {
+    EXPECT_NE(std::string(error.what()).find("nanoseconds"), std::string::npos) << error.what();
+  }
+}
+
+TEST(CliBounds, LateUsageErrorsExitTwoAndWriteNothing) {
+  if (cliPath().empty()) GTEST_SKIP() << "VIPSODOM_CLI not set (run through ctest)";
+  vipsodom::testing::TemporaryDirectory dir("cli_bounds");
+  const fs::path log = dir.path() / "log.txt";
+  const fs::path out = dir.path() / "run";
+  EXPECT_EQ(
+      runCli("run --sim lot1/straight_0deg --method ekf --max-dt -1 --out '" + out.string() + "'",
+             log),
+      2)
+      << readAll(log);
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_NE(readAll(log).find("--max-dt"), std::string::npos) << readAll(log);
+  for (const char* options : {"--jobs -1", "--timeout -5"}) {
+    EXPECT_EQ(
+        runCli("sweep ablation --results '" + (dir.path() / "r").string() + "' " + options, log), 2)
+        << options << ": " << readAll(log);
+  }
+}
+
+}  // namespace

@@ -486,15 +486,21 @@ void writeDataset(const std::string& directory, const Dataset& d,
     writeMeasurementChannel((dir / (name + ".csv")).string(), channel);
   }
 
+  // bev/ always describes this dataset: images of an earlier dataset in the folder would be
+  // read as this one's (a detector run on another trajectory's images). The new images go to
+  // a staging folder first, so a dataset re-written in place can still read its old ones.
   if (options.write_bev_images) {
     if (!d.bev_image) throw std::invalid_argument("writeDataset: dataset has no BEV images");
-    fs::create_directories(dir / "bev");
-    for (size_t i = 0; i < d.bev_frame_times.size(); ++i) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06zu.png", i);
-      if (!cv::imwrite((dir / "bev" / name).string(), d.bev_image(i)))
-        throw std::runtime_error("cannot write " + (dir / "bev" / name).string());
-    }
+    writeDirectoryAtomically(dir / "bev", [&](const fs::path& staging) {
+      for (size_t i = 0; i < d.bev_frame_times.size(); ++i) {
+        char name[32];
+        std::snprintf(name, sizeof(name), "%06zu.png", i);
+        if (!cv::imwrite((staging / name).string(), d.bev_image(i)))
+          throw std::runtime_error("cannot write " + (dir / "bev" / name).string());
+      }
+    });
+  } else {
+    fs::remove_all(dir / "bev");
   }
 }
 

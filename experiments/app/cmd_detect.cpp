@@ -85,6 +85,10 @@ cv::Mat drawMarkingStages(const perception::ClassicalSlotDetector& detector, con
   return canvas;
 }
 
+constexpr int kMaxImageSidePx = 4096;
+constexpr double kMinMetresPerPixel = 0.004;
+constexpr double kMaxMetresPerPixel = 0.2;
+
 int runDetect(const std::vector<std::string>& args) {
   po::options_description options("detect options");
   std::vector<std::string> images;
@@ -143,9 +147,30 @@ int runDetect(const std::vector<std::string>& args) {
   for (const std::string& path : images) {
     const cv::Mat image = cv::imread(path, cv::IMREAD_COLOR);
     if (image.empty()) throw std::invalid_argument("detect: cannot read image '" + path + "'");
+    // Bounds: the detectors size their kernels in metres, so a pixel far from the BEV scale
+    // (the simulator's 11.32 m / 576 px = 0.020 m, PS2.0's 10 m / 600 px = 0.017 m) gives
+    // kernels below one pixel or beyond the image (OpenCV assertions, huge allocations).
+    if (image.cols > kMaxImageSidePx || image.rows > kMaxImageSidePx)
+      throw std::invalid_argument("detect: " + path + " is " + std::to_string(image.cols) + "x" +
+                                  std::to_string(image.rows) + " px; at most " +
+                                  std::to_string(kMaxImageSidePx) + " px a side (a BEV image)");
     const double metres_per_pixel = extent_m / image.cols;
+    if (!(metres_per_pixel >= kMinMetresPerPixel && metres_per_pixel <= kMaxMetresPerPixel)) {
+      char text[256];
+      std::snprintf(text, sizeof(text),
+                    "detect: --extent %g m over %d px is %g m per pixel; expected %g .. %g "
+                    "(a bird's-eye view of a parking lot)",
+                    extent_m, image.cols, metres_per_pixel, kMinMetresPerPixel, kMaxMetresPerPixel);
+      throw std::invalid_argument(text);
+    }
     const auto start = std::chrono::steady_clock::now();
-    const perception::SlotDetectionResult result = detector->detect(image, metres_per_pixel);
+    perception::SlotDetectionResult result;
+    try {
+      result = detector->detect(image, metres_per_pixel);
+    } catch (const cv::Exception& error) {
+      throw std::invalid_argument("detect: " + path + ": the image could not be processed (" +
+                                  error.err + ")");
+    }
     total_ms +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
     const std::string name = fs::path(path).filename().string();

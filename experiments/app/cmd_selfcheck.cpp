@@ -31,7 +31,9 @@ int runSelfcheck(const std::vector<std::string>& args) {
                         "poses on the test circle");
   po::variables_map vm;
   if (!parseArguments("selfcheck", "[--poses N]", options, {}, args, vm)) return 0;
-  if (num_poses < 3) throw std::invalid_argument("--poses must be at least 3");
+  // The upper bound keeps the check a check (a few seconds), not an out-of-memory benchmark.
+  if (num_poses < 3 || num_poses > 100000)
+    throw std::invalid_argument("--poses must be between 3 and 100000");
 
   factors::registerBuiltinFactors();
   const FactorRegistry& registry = FactorRegistry::global();

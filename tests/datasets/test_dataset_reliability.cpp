@@ -13,6 +13,8 @@
 #include "vipsodom/datasets/dataset_io.h"
 #include "vipsodom/datasets/trajectory_io.h"
 
+#include <opencv2/core.hpp>
+
 namespace vipsodom::datasets {
 namespace {
 
@@ -87,6 +89,28 @@ TEST_F(DatasetReliability, ByteOrderMarkIsIgnored) {
   EXPECT_EQ(with_bom.imu.front().t, clean.imu.front().t);
   ASSERT_EQ(with_bom.groundtruth.size(), clean.groundtruth.size());
   EXPECT_EQ(with_bom.groundtruth.front().t, clean.groundtruth.front().t);
+}
+
+}  // namespace
+}  // namespace vipsodom::datasets
+
+namespace vipsodom::datasets {
+namespace {
+
+TEST_F(DatasetReliability, RewritingADatasetDropsTheOldBevImages) {
+  Dataset with_images = readDataset(root_.string());
+  with_images.bev_image = [](std::size_t) { return cv::Mat(8, 8, CV_8UC3, cv::Scalar(1, 2, 3)); };
+  DatasetWriteOptions options;
+  options.write_bev_images = true;
+  writeDataset(root_.string(), with_images, options);
+  ASSERT_TRUE(fs::is_regular_file(root_ / "bev" / "000000.png"));
+  ASSERT_TRUE(readDataset(root_.string()).bev_image);
+
+  // Another dataset without images into the same folder: no image of the first one is left
+  // for a detector to read as this dataset's.
+  writeDataset(root_.string(), testing::cachedSimulation("lot1", "left_90deg", 1).dataset);
+  EXPECT_FALSE(fs::exists(root_ / "bev"));
+  EXPECT_FALSE(readDataset(root_.string()).bev_image);
 }
 
 }  // namespace

@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "common/cli_testing.h"
 #include "test_table_fixture.h"
@@ -132,6 +134,24 @@ TEST(CliBounds, LateUsageErrorsExitTwoAndWriteNothing) {
       << readAll(log);
   EXPECT_FALSE(fs::exists(out));
   EXPECT_NE(readAll(log).find("--max-dt"), std::string::npos) << readAll(log);
+  for (const char* command :
+       {"selfcheck --poses 2000000000", "simulate --lot lot2 --trajectory straight_0deg --seed -1",
+        "run --sim lot1/straight_0deg --seed -2 --method ekf --out x"}) {
+    EXPECT_EQ(runCli(command, log), 2) << command << ": " << readAll(log);
+    EXPECT_NE(readAll(log).find("vipsodom "), std::string::npos) << readAll(log);
+  }
+  // A BEV image at a scale no parking-lot detector is sized for is a clear error, not an
+  // OpenCV assertion or an exabyte allocation.
+  const fs::path image = dir.path() / "bev.png";
+  ASSERT_TRUE(cv::imwrite(image.string(), cv::Mat(64, 64, CV_8UC3, cv::Scalar(90, 90, 90))));
+  for (const char* extent : {"1e-9", "0.01", "1e6"}) {
+    EXPECT_EQ(runCli("detect '" + image.string() + "' --extent " + extent + " --out '" +
+                         (dir.path() / "det").string() + "'",
+                     log),
+              2)
+        << extent << ": " << readAll(log);
+    EXPECT_NE(readAll(log).find("m per pixel"), std::string::npos) << readAll(log);
+  }
   for (const char* options : {"--jobs -1", "--timeout -5"}) {
     EXPECT_EQ(
         runCli("sweep ablation --results '" + (dir.path() / "r").string() + "' " + options, log), 2)

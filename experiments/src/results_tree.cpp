@@ -251,6 +251,10 @@ std::string toJson(const RunMetrics& m) {
       << "  \"estimated_poses\": " << m.estimated_poses << ",\n"
       << "  \"resets\": " << m.resets << ",\n"
       << "  \"evaluated\": " << (m.evaluated ? "true" : "false") << ",\n"
+      << "  \"warnings\": [";
+  for (std::size_t i = 0; i < m.warnings.size(); ++i)
+    out << (i ? ", " : "") << jsonString(m.warnings[i]);
+  out << "],\n"
       << "  \"stats\": {";
   std::size_t stat_index = 0;
   for (const auto& [name, value] : m.stats) {
@@ -317,6 +321,9 @@ RunMetrics parseRunMetricsJson(const std::string& text, const std::string& sourc
   if (tree.get_child_optional("estimated_poses"))
     m.estimated_poses = fields.integer("estimated_poses");
   if (tree.get_child_optional("resets")) m.resets = static_cast<int>(fields.integer("resets"));
+  if (const auto warnings = tree.get_child_optional("warnings")) {
+    for (const auto& [unused, node] : *warnings) m.warnings.push_back(node.data());
+  }
   if (const auto stats = tree.get_child_optional("stats")) {
     for (const auto& [name, node] : *stats) {
       // Read the value directly: stat names may contain '.', PropertyTree's path separator.

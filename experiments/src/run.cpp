@@ -119,6 +119,19 @@ YAML::Node runMetadata(const RunRequest& request) {
   return run;
 }
 
+// The estimator's warning events and the resets (each a lost stretch of the estimate) as the
+// run's warnings; a table marks such runs (issue 19: nothing silent).
+void collectWarnings(RunResult& result) {
+  for (const odometry::RunEvent& event : result.output.events) {
+    if (event.kind == "warning")
+      result.metrics.warnings.push_back("t=" + formatNumber(event.t) +
+                                        " s: " + oneLine(event.message));
+    else if (event.kind == "failure")
+      result.metrics.warnings.push_back("t=" + formatNumber(event.t) +
+                                        " s: reset after: " + oneLine(event.message));
+  }
+}
+
 void fail(RunMetrics& metrics, const std::string& reason) {
   metrics.status = RunStatus::kFail;
   if (metrics.failure_reason.empty()) metrics.failure_reason = reason;
@@ -347,8 +360,11 @@ RunResult executeRun(const RunRequest& request, const datasets::Dataset& dataset
       metrics.duration_s = output.trajectory.back().t - output.trajectory.front().t;
     } else {
       try {
-        setEvaluation(metrics, evaluateTrajectory(dataset.groundtruth, output.trajectory,
-                                                  request.evaluation));
+        const EvaluationResult evaluation =
+            evaluateTrajectory(dataset.groundtruth, output.trajectory, request.evaluation);
+        setEvaluation(metrics, evaluation);
+        for (const std::string& warning : evaluation.warnings)
+          metrics.warnings.push_back("evaluation: " + warning);
         if (!std::isfinite(metrics.ate_rmse)) fail(metrics, "evaluation: ATE is not finite");
       } catch (const std::exception& error) {
         fail(metrics, std::string("evaluation: ") + error.what());
@@ -367,6 +383,7 @@ RunResult executeRun(const RunRequest& request, const datasets::Dataset& dataset
     metrics.ate_max = failed.ate_max;
   }
 
+  collectWarnings(result);
   metrics.timings = aggregateStageTimings(output);
   metrics.timings.push_back({"load_data", 1, load_seconds, load_seconds});
   metrics.timings.push_back({"evaluate", 1, result.evaluation_seconds, result.evaluation_seconds});

@@ -23,9 +23,10 @@ constexpr int kRowDecimals = 2;   // per-trajectory values, as in the paper
 constexpr int kMeanDecimals = 3;  // group and overall means
 constexpr const char* kDagger = "\u2020";
 constexpr const char* kDoubleDagger = "\u2021";
-constexpr const char* kSection = "\u00a7";  // fewer seeds than the caption
-constexpr const char* kApprox = "\u2248";   // not distinguishable from the best (stats)
-constexpr int kPaperRankOffset = 1000;      // paper columns are ranked among themselves
+constexpr const char* kWarningMark = "\u26a0";  // runs with warnings (metrics.json)
+constexpr const char* kSection = "\u00a7";      // fewer seeds than the caption
+constexpr const char* kApprox = "\u2248";       // not distinguishable from the best (stats)
+constexpr int kPaperRankOffset = 1000;          // paper columns are ranked among themselves
 
 // --- Layout mapping ------------------------------------------------------------------------
 
@@ -189,6 +190,7 @@ TableCell seedMeanCell(const std::vector<const CompletedRun*>& runs) {
   TableCell cell;
   std::vector<double> values;
   for (const CompletedRun* run : runs) {
+    if (!run->metrics.warnings.empty()) ++cell.seeds_with_warnings;
     if (run->metrics.status == RunStatus::kOk) {
       values.push_back(run->metrics.ate_rmse);
       cell.samples[{run->id.lot, run->id.trajectory, run->id.seed}] = run->metrics.ate_rmse;
@@ -542,6 +544,10 @@ Table buildTable(const ResultsScan& scan, const TableOptions& options,
           partial_notes.push_back(std::string(kDoubleDagger) + " " + where + ": " + counts + " (" +
                                   reason + "); mean over the others");
         }
+        if (cell.seeds_with_warnings > 0)
+          partial_notes.push_back(std::string(kWarningMark) + " " + where + ": " +
+                                  std::to_string(cell.seeds_with_warnings) +
+                                  " run(s) with warnings (see their metrics.json)");
         break;
       }
     }
@@ -818,11 +824,13 @@ std::string cellText(const TableCell& cell, const TableColumn& column, const Tab
     if (partial) text += "\\textsuperscript{\\ddag}";
     if (cell.fewer_seeds) text += "\\textsuperscript{\\S}";
     if (cell.indistinguishable) text += "$^{\\approx}$";
+    if (cell.seeds_with_warnings > 0) text += "\\textsuperscript{w}";
   } else {
     if (cell.mean_excludes_rows) text += kDagger;
     if (partial) text += kDoubleDagger;
     if (cell.fewer_seeds) text += kSection;
     if (cell.indistinguishable) text += kApprox;
+    if (cell.seeds_with_warnings > 0) text += kWarningMark;
   }
   if (show_n && row.kind == RowKind::kTrajectory && !column.std_across && !column.from_paper)
     text += " (n=" + std::to_string(cell.seeds_ok) + ")";

@@ -14,6 +14,8 @@
 #include "vipsodom/experiments/evaluation.h"
 #include "vipsodom/experiments/results_lock.h"
 #include "vipsodom/experiments/results_tree.h"
+#include "vipsodom/experiments/run.h"
+#include "vipsodom/odometry/estimator.h"
 
 namespace {
 
@@ -62,6 +64,51 @@ TEST(RunFolder, AFailedRewriteLeavesTheCompleteOldRun) {
   EXPECT_FALSE(fs::exists(run / kTrajectoryFile));
   EXPECT_FALSE(fs::exists(run / "log.txt"));
   EXPECT_EQ(readAll(run / "console.txt"), "console of the process writing this run\n");
+}
+
+// An estimator that recovers from a failure and warns: an ok run, with both in "warnings".
+class WarningEstimator : public vipsodom::odometry::Estimator {
+ public:
+  explicit WarningEstimator(bool input_error = false) : input_error_(input_error) {}
+  std::string name() const override { return "warning"; }
+  vipsodom::odometry::RunOutput run(const vipsodom::datasets::Dataset& dataset) override {
+    if (input_error_) throw std::invalid_argument("dataset 'x' has no wheel-speed samples");
+    vipsodom::odometry::RunOutput output;
+    output.trajectory = dataset.groundtruth;
+    output.events.push_back({1.0, "failure", "solver failed: non-finite value of v40"});
+    output.events.push_back({1.0, "reset", "window cleared"});
+    output.events.push_back({2.5, "warning", "IMU gap of 3 s"});
+    output.resets = 1;
+    return output;
+  }
+
+ private:
+  bool input_error_;
+};
+
+RunResult runWarning(bool input_error) {
+  RunRequest request;
+  request.method.name = "warning";
+  request.method.config = YAML::Load("estimator: warning");
+  request.source = simulationSource("lot1/straight_0deg", 1);
+  vipsodom::datasets::Dataset dataset;
+  dataset.groundtruth = line(40);
+  return executeRun(request, dataset, 0.0, [input_error](const YAML::Node&, const std::string&) {
+    return std::make_unique<WarningEstimator>(input_error);
+  });
+}
+
+TEST(RunWarnings, ResetsAndWarningEventsAreRecordedInMetricsJson) {
+  const RunResult result = runWarning(false);
+  ASSERT_EQ(result.metrics.status, RunStatus::kOk) << result.metrics.failure_reason;
+  ASSERT_EQ(result.metrics.warnings.size(), 2u);
+  EXPECT_NE(result.metrics.warnings[0].find("reset after: solver failed"), std::string::npos);
+  EXPECT_NE(result.metrics.warnings[1].find("IMU gap of 3 s"), std::string::npos);
+  vipsodom::testing::TemporaryDirectory dir("run_warnings");
+  writeRunDirectory(dir.path() / "run", result);
+  EXPECT_EQ(readRunMetrics(dir.path() / "run" / kMetricsFile).warnings, result.metrics.warnings);
+  // A dataset the method cannot use is the user's input error, not a `fail` result.
+  EXPECT_THROW(runWarning(true), std::invalid_argument);
 }
 
 TEST(ResultsLock, ASecondHolderIsRefusedWithTheHolderNamed) {

@@ -113,6 +113,9 @@ struct RunMetrics {
   // false: an ok run on data without ground truth (ATE fields NaN, alignment "none").
   bool evaluated = true;
   std::map<std::string, double> stats;  // the estimator's counters (RunOutput::stats)
+  // What the status alone does not say (data gaps, resets, evaluation caveats), one line each;
+  // `vipsodom table` marks runs that have any.
+  std::vector<std::string> warnings;
 };
 
 // Fills the ATE fields, alignment, associated poses and length from an evaluation.

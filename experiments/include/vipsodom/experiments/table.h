@@ -144,6 +144,7 @@ struct TableCell {
   double seed_std = std::numeric_limits<double>::quiet_NaN();  // NaN unless ≥ 2 seeds ok
   int seeds_ok = 0;
   int seeds_failed = 0;
+  int seeds_with_warnings = 0;          // ⚠: runs whose metrics.json lists warnings
   bool mean_excludes_rows = false;      // †: a mean that left out failed/missing rows
   bool fewer_seeds = false;             // §: fewer completed seeds than the caption says
   int rank = 0;                         // 1 = bold, 2 = underlined, 0 = plain

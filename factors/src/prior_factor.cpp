@@ -33,6 +33,30 @@ bool Pose3PriorFactor::evaluateUnwhitened(double const* const* parameters, doubl
   return true;
 }
 
+PositionYawPriorFactor::PositionYawPriorFactor(Key key, const Pose3& prior, NoiseModel noise)
+    : Factor({key}, std::move(noise)), prior_(prior) {
+  if (residualDimension() != 4)
+    throw std::invalid_argument("position-yaw prior needs a 4-D noise model");
+}
+
+bool PositionYawPriorFactor::evaluateUnwhitened(double const* const* parameters, double* residual,
+                                                double** jacobians) const {
+  const Pose3 x = VariableTraits<Pose3>::fromBlock(parameters[0]);
+  Eigen::Map<Eigen::Matrix<double, 4, 1>> r(residual);
+  r.head<3>() = x.translation - prior_.translation;
+  const Eigen::Vector3d r_rot = so3::log(prior_.rotation.conjugate() * x.rotation);
+  const Eigen::RowVector3d yaw_row = prior_.R().row(2);  // e_zᵀ R0: world z of a body vector
+  r(3) = yaw_row * r_rot;
+  if (jacobians && jacobians[0]) {
+    Eigen::Map<Eigen::Matrix<double, 4, 7, Eigen::RowMajor>> J(jacobians[0]);
+    J.setZero();
+    J.block<3, 3>(0, 0).setIdentity();
+    J.block<1, 4>(3, 3) =
+        yaw_row * so3::rightJacobianInverse(r_rot) * so3::rightTangentFromQuaternion(x.rotation);
+  }
+  return true;
+}
+
 EuclideanPriorFactor::EuclideanPriorFactor(Key key, std::string type_name, Eigen::VectorXd prior,
                                            NoiseModel noise, RobustLoss loss)
     : Factor({key}, std::move(noise), loss),

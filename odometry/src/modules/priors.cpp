@@ -111,6 +111,24 @@ class PriorsModule final : public WindowModule {
     window.graph.addFactor(pose_prior);
     window.graph.addFactor(speed_bias_prior);
   }
+
+  // Without a marginalization prior (factors.marginalization_prior.enabled: false) the first
+  // frame's prior leaves with the first marginalized frame, and nothing would hold x, y, z and
+  // yaw, which no window measurement observes. The new oldest frame is held where the window
+  // has it now (a gauge only: no jump, no information about roll, pitch, speed or biases),
+  // which is what the dropped information would otherwise anchor. The factor is window-only:
+  // the batch graph keeps the first frame's prior, its gauge.
+  void afterMarginalize(WindowContext& window, const Departure& departure) override {
+    if (departure.kind != Departure::Kind::kMarginalize || departure.marginalizer ||
+        window.frames.empty())
+      return;
+    const Key oldest = X(window.frames.front().id);
+    window.graph.graph().add(std::make_shared<factors::PositionYawPriorFactor>(
+        oldest, window.graph.values().at<Pose3>(oldest), NoiseModel::isotropic(4, kGaugeSigma)));
+  }
+
+ private:
+  static constexpr double kGaugeSigma = 1e-3;  // as the first frame's position and yaw
 };
 
 }  // namespace

@@ -26,6 +26,22 @@ class Pose3PriorFactor : public Factor {
   Pose3 prior_;
 };
 
+// The 4-DoF gauge of visual-inertial odometry on one pose: position and yaw about the world
+// z axis held at `prior`, roll and pitch free (gravity makes them observable). Residual
+// [p − p0; e_zᵀ R0 Log(R0ᵀ R)] (the world-frame rotation error's vertical component). Kind
+// "prior"; the window holds the oldest frame with it when no marginalization prior does.
+class PositionYawPriorFactor : public Factor {
+ public:
+  PositionYawPriorFactor(Key key, const Pose3& prior, NoiseModel noise);
+  std::string kind() const override { return "prior"; }
+  std::vector<std::string> variableTypes() const override { return {"Pose3"}; }
+  bool evaluateUnwhitened(double const* const* parameters, double* residual,
+                          double** jacobians) const override;
+
+ private:
+  Pose3 prior_;
+};
+
 class EuclideanPriorFactor : public Factor {
  public:
   // `type_name` must be a registered Euclidean type whose size equals prior.size().

@@ -326,7 +326,9 @@ void requireMap(const YAML::Node& node, const std::string& key,
 ImuWssConfig ImuWssConfig::fromYaml(const YAML::Node& node, const std::string& context) {
   ImuWssConfig config;
   if (!node || node.IsNull()) return config;
-  requireMap(node, context, {"enabled", "use_wss", "gravity", "noise", "repropagation_threshold"});
+  requireMap(node, context,
+             {"enabled", "use_wss", "gravity", "noise", "wheel_noise_inflation",
+              "repropagation_threshold"});
   if (node["enabled"]) config.enabled = boolean(node["enabled"], context + ".enabled");
   if (node["use_wss"]) config.use_wss = boolean(node["use_wss"], context + ".use_wss");
   if (const YAML::Node gravity = node["gravity"]) {
@@ -362,6 +364,9 @@ ImuWssConfig ImuWssConfig::fromYaml(const YAML::Node& node, const std::string& c
       if (noise[e.name]) *e.target = positiveNumber(noise[e.name], key + "." + e.name);
     }
   }
+  if (node["wheel_noise_inflation"])
+    config.wheel_noise_inflation =
+        positiveNumber(node["wheel_noise_inflation"], context + ".wheel_noise_inflation");
   if (const YAML::Node threshold = node["repropagation_threshold"]) {
     const std::string key = context + ".repropagation_threshold";
     requireMap(threshold, key, {"accel_bias", "gyro_bias"});

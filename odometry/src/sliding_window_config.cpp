@@ -193,6 +193,7 @@ SlidingWindowConfig SlidingWindowConfig::fromYaml(const YAML::Node& node,
     for (const char* key : {"gyro_noise_density", "accel_noise_density", "gyro_bias_random_walk",
                             "accel_bias_random_walk"})
       if (noise[key]) config.imu_noise_from_dataset = false;
+    if (noise["wheel_speed_noise_density"]) config.wheel_noise_from_dataset = false;
   }
   config.ps_registration = factors::PsRegistrationConfig::fromYaml(
       block(factors, "ps_registration", factors_context), factors_context + ".ps_registration");
@@ -248,7 +249,8 @@ YAML::Node solverYaml(const SolverOptions& options) {
   return node;
 }
 
-YAML::Node imuWssYaml(const factors::ImuWssConfig& config, bool imu_noise_from_dataset) {
+YAML::Node imuWssYaml(const factors::ImuWssConfig& config, bool imu_noise_from_dataset,
+                      bool wheel_noise_from_dataset) {
   YAML::Node node(YAML::NodeType::Map);
   node["enabled"] = config.enabled;
   node["use_wss"] = config.use_wss;
@@ -259,10 +261,12 @@ YAML::Node imuWssYaml(const factors::ImuWssConfig& config, bool imu_noise_from_d
     noise["gyro_bias_random_walk"] = config.noise.gyro_bias_random_walk;
     noise["accel_bias_random_walk"] = config.noise.accel_bias_random_walk;
   }
-  noise["wheel_speed_noise_density"] = config.noise.wheel_speed_noise_density;
+  if (!wheel_noise_from_dataset)
+    noise["wheel_speed_noise_density"] = config.noise.wheel_speed_noise_density;
   noise["lateral_velocity_noise_density"] = config.noise.lateral_velocity_noise_density;
   noise["vertical_velocity_noise_density"] = config.noise.vertical_velocity_noise_density;
   node["noise"] = noise;
+  node["wheel_noise_inflation"] = config.wheel_noise_inflation;
   YAML::Node threshold(YAML::NodeType::Map);
   threshold["accel_bias"] = config.repropagation_threshold.accel_bias;
   threshold["gyro_bias"] = config.repropagation_threshold.gyro_bias;
@@ -309,7 +313,7 @@ YAML::Node SlidingWindowConfig::toYaml() const {
   reprojection_node["loss"] = lossYaml(reprojection.loss);
   reprojection_node["estimate_extrinsic"] = reprojection.estimate_extrinsic;
   factors_node["reprojection"] = reprojection_node;
-  factors_node["imu_wss"] = imuWssYaml(imu_wss, imu_noise_from_dataset);
+  factors_node["imu_wss"] = imuWssYaml(imu_wss, imu_noise_from_dataset, wheel_noise_from_dataset);
   YAML::Node marginalization_node(YAML::NodeType::Map);
   marginalization_node["enabled"] = marginalization.enabled;
   marginalization_node["eigenvalue_threshold"] = marginalization.eigenvalue_threshold;

@@ -96,8 +96,15 @@ class ImuWssModule final : public WindowModule {
       throw std::invalid_argument("dataset '" + dataset.name +
                                   "' has no wheel-speed samples but the method uses WSS "
                                   "(factors.imu_wss.use_wss: true)");
+    // The wheel frame's lever arm and rotation are the data set's calibration.
     options_ = setup.config.imu_wss.preintegrationOptions(
-        factors::WheelExtrinsics{dataset.calib.wheel.p_b_o, Eigen::Matrix3d::Identity()});
+        factors::WheelExtrinsics{dataset.calib.wheel.p_b_o, dataset.calib.wheel.R_b_o});
+    // The wheel's white noise too, inflated for the unestimated tyre scale (see
+    // factors::ImuWssConfig::wheel_noise_inflation); an explicit method density overrides it.
+    if (setup.config.wheel_noise_from_dataset && dataset.calib.wheel.speed_noise_sigma > 0.0)
+      options_.noise.wheel_speed_noise_density =
+          setup.config.imu_wss.wheel_noise_inflation *
+          dataset.calib.wheel.speedNoiseDensity(dataset.calib.wheel_rate_hz);
     if (setup.config.imu_noise_from_dataset && dataset.calib.imu.gyro_noise_density > 0.0) {
       auto& noise = options_.noise;
       noise.gyro_noise_density = dataset.calib.imu.gyro_noise_density;

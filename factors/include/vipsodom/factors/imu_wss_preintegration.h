@@ -184,7 +184,7 @@ class ImuWssPreintegration {
   Matrix18 covariance_ = Matrix18::Zero();
 };
 
-// `factors: { imu_wss: { enabled, use_wss, gravity, noise: {...},
+// `factors: { imu_wss: { enabled, use_wss, gravity, noise: {...}, wheel_noise_inflation,
 //                        repropagation_threshold: {accel_bias, gyro_bias} } }`.
 // Missing keys keep the documented defaults; unknown keys and bad values are errors that
 // name the key (e.g. "factors.imu_wss.noise.gyro_noise_density: expected a positive number").
@@ -194,6 +194,16 @@ struct ImuWssConfig {
   Eigen::Vector3d gravity_w = Eigen::Vector3d(0.0, 0.0, -9.81);
   ImuWssNoise noise;
   RepropagationThreshold repropagation_threshold;
+  // The sliding window takes the wheel's white speed noise from the data set (calib.yaml
+  // wheel.speed_noise_sigma at wheel.rate_hz, as a density) times this factor, unless the
+  // method sets noise.wheel_speed_noise_density itself (then used as given). The factor
+  // stands for what a white density cannot hold: the tyre-scale error (a speed-proportional
+  // bias, σ 0.58 % in the simulator) that the preintegration does not estimate. Source: 20
+  // keeps the density the method used before it came from the data set (0.02 m/s/√Hz, a
+  // round figure with no data sheet behind it) on the simulator's 0.001 m/s/√Hz
+  // [assumption]. For comparison, a constant scale error s at speed v over an interval Δt
+  // equals a density s·v·√Δt ≈ 0.004–0.008 m/s/√Hz at lot speeds (2–3 m/s, Δt 0.2–0.5 s).
+  double wheel_noise_inflation = 20.0;
 
   // `node` is the imu_wss block; `context` its location for messages.
   static ImuWssConfig fromYaml(const YAML::Node& node,

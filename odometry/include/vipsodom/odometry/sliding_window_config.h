@@ -121,6 +121,10 @@ struct SlidingWindowConfig {
   // IMU noise densities come from the dataset's calib.yaml (a sensor property) unless the
   // method config sets factors.imu_wss.noise.{gyro,accel}_* itself.
   bool imu_noise_from_dataset = true;
+  // The wheel's white speed noise comes from calib.yaml (wheel.speed_noise_sigma, rate_hz;
+  // scaled by factors.imu_wss.wheel_noise_inflation) unless the method config sets
+  // factors.imu_wss.noise.wheel_speed_noise_density itself, or the data set states none.
+  bool wheel_noise_from_dataset = true;
   // Every `factors.<name>` block as given (YAML text): the window creates its modules from
   // these through the module registry (odometry/window/module_registry.h); the built-in
   // kinds' typed configs above are read from the same blocks.

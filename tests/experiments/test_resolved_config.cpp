@@ -48,9 +48,11 @@ TEST(ResolvedConfig, HoldsEveryBlockTheMethodFileLeavesAtItsDefaults) {
   EXPECT_DOUBLE_EQ(r["backend"]["solver"]["gradient_tolerance"].as<double>(), 1e-10);
   EXPECT_EQ(r["slots"]["tracking"]["max_age"].as<int>(), 5);
   EXPECT_EQ(r["factors"]["ps_registration"]["loss"]["type"].as<std::string>(), "cauchy");
-  // IMU densities come from the dataset's calib.yaml, so they are not pinned in the config.
+  // IMU and wheel densities come from the dataset's calib.yaml, so they are not pinned in the
+  // config (the wheel's since issue 16); the wheel's inflation is a method setting.
   EXPECT_FALSE(r["factors"]["imu_wss"]["noise"]["gyro_noise_density"]);
-  EXPECT_TRUE(r["factors"]["imu_wss"]["noise"]["wheel_speed_noise_density"]);
+  EXPECT_FALSE(r["factors"]["imu_wss"]["noise"]["wheel_speed_noise_density"]);
+  EXPECT_DOUBLE_EQ(r["factors"]["imu_wss"]["wheel_noise_inflation"].as<double>(), 20.0);
 
   const MethodConfig ekf = loadMethodConfig("ekf");
   EXPECT_DOUBLE_EQ(ekf.resolved["ekf"]["gate_probability"].as<double>(), 0.9999);

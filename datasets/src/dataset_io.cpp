@@ -2,6 +2,8 @@
 
 #include "vipsodom/datasets/atomic_file.h"
 
+#include "lidar_io.h"
+
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -471,6 +473,19 @@ void writeDataset(const std::string& directory, const Dataset& d,
         throw std::runtime_error("cannot write " + (dir / "bev" / name).string());
     }
   }
+  if (options.write_lidar) {
+    if (!d.lidar_scan || !d.lidar_calib)
+      throw std::invalid_argument("writeDataset: dataset has no LiDAR scans");
+    fs::create_directories(dir / "lidar");
+    for (size_t i = 0; i < d.lidar_scan_times.size(); ++i) {
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06zu.bin", i);
+      writeLidarScanBin((dir / "lidar" / name).string(), d.lidar_scan(i));
+    }
+    writeLidarYaml((dir / "lidar.yaml").string(), *d.lidar_calib);
+    // Last: a reader takes lidar_frames.csv as "the scans are complete".
+    writeTimes((dir / "lidar_frames.csv").string(), d.lidar_scan_times);
+  }
 }
 
 namespace {
@@ -637,6 +652,21 @@ Dataset readDataset(const std::string& directory) {
       cv::Mat image = cv::imread(bev_dir + name, cv::IMREAD_COLOR);
       if (image.empty()) throw DatasetFormatError(bev_dir + name, 0, "cannot read image");
       return image;
+    };
+  }
+  path = (dir / "lidar_frames.csv").string();
+  if (fs::exists(path)) {
+    d.lidar_scan_times = readTimes(path);
+    d.lidar_calib = readLidarYaml((dir / "lidar.yaml").string());
+    const std::string lidar_dir = (dir / "lidar").string();
+    const std::vector<double> times = d.lidar_scan_times;
+    const int rings = d.lidar_calib->rings;
+    d.lidar_scan = [lidar_dir, times, rings](std::size_t i) {
+      if (i >= times.size())
+        throw std::out_of_range("LiDAR scan " + std::to_string(i) + " out of range");
+      char name[32];
+      std::snprintf(name, sizeof(name), "/%06zu.bin", i);
+      return readLidarScanBin(lidar_dir + name, times[i], rings);
     };
   }
   // Measurement channels (<name>.csv) are read when a module first asks for one.

@@ -99,6 +99,20 @@ cv::Mat renderLotTopView(const Simulation& sim, double px_per_m) {
   const int r = 6 << kShift;
   cv::rectangle(image, end - cv::Point(r, r), end + cv::Point(r, r), cv::Scalar(0, 255, 255), 2,
                 cv::LINE_AA, kShift);
+  // With the LiDAR switched on (lidar.enabled): the scan in the middle of the drive, every point
+  // placed with the true pose at its firing time, coloured by height (red low, green high).
+  const Dataset& d = sim.dataset;
+  if (sim.config.lidar.enabled && d.lidar_scan && d.lidar_calib && !d.lidar_scan_times.empty() &&
+      sim.true_pose) {
+    const LidarScan scan = d.lidar_scan(d.lidar_scan_times.size() / 2);
+    for (const LidarPoint& p : scan.points) {
+      const Eigen::Vector3d p_w =
+          sim.true_pose(scan.t + p.dt) * d.lidar_calib->T_b_l * p.p_l.cast<double>();
+      const double h = std::clamp(p_w.z() / std::max(1e-6, w.ceiling_height), 0.0, 1.0);
+      cv::circle(image, px(p_w.head<2>()), 1 << kShift, cv::Scalar(60, 255 * h, 255 * (1 - h)),
+                 cv::FILLED, cv::LINE_8, kShift);
+    }
+  }
   cv::putText(image, sim.dataset.name, cv::Point(margin, margin - 5), cv::FONT_HERSHEY_SIMPLEX, 0.5,
               cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   return image;

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 #include <stdexcept>
 
+#include "ray_box.h"
 #include "vipsodom/datasets/sim_random.h"
 
 namespace vipsodom::datasets {
@@ -31,34 +32,13 @@ struct Hit {
   double sign = 0;  // face normal sign
 };
 
-// Slab test of the ray o + s·r (box frame) against [lo, hi]; updates `hit` when nearer.
+// Slab test of the ray o + s·r (box frame) against the box; updates `hit` when nearer.
 inline void intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& r, const PreparedBox& b,
                       int index, Hit* hit) {
-  double t0 = 1e-6, t1 = hit->s;
+  double s = 0.0, sign = 0.0;
   int axis = -1;
-  double sign = 0.0;
-  for (int i = 0; i < 3; ++i) {
-    if (std::abs(r[i]) < 1e-12) {
-      if (o[i] < b.lo[i] || o[i] > b.hi[i]) return;
-      continue;
-    }
-    const double inv = 1.0 / r[i];
-    double ta = (b.lo[i] - o[i]) * inv, tb = (b.hi[i] - o[i]) * inv;
-    double face_sign = -1.0;  // entering through the lo face
-    if (ta > tb) {
-      std::swap(ta, tb);
-      face_sign = 1.0;
-    }
-    if (ta > t0) {
-      t0 = ta;
-      axis = i;
-      sign = face_sign;
-    }
-    t1 = std::min(t1, tb);
-    if (t0 > t1) return;
-  }
-  if (axis < 0) return;  // the origin is inside the box
-  hit->s = t0;
+  if (!raySlab(o, r, b.lo, b.hi, hit->s, &s, &axis, &sign)) return;
+  hit->s = s;
   hit->box = index;
   hit->axis = axis;
   hit->sign = sign;

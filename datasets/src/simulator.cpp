@@ -462,15 +462,15 @@ SimConfig SimConfig::fromYaml(const YAML::Node& node, const std::string& context
   if (!node || node.IsNull()) return c;
   if (!node.IsMap()) throw std::invalid_argument(context + ": expected a map");
   static const std::set<std::string> sections = {
-      "lot", "driving",        "imu",     "wheel",          "camera",
-      "bev", "slot_detection", "effects", "recorded_drive", "noise_free"};
+      "lot",     "driving",        "imu",        "wheel", "camera", "bev", "slot_detection",
+      "effects", "recorded_drive", "noise_free", "lidar"};
   for (const auto& item : node) {
     const std::string key = item.first.as<std::string>();
     if (!sections.count(key))
       throw std::invalid_argument(
           context + ": unknown key '" + key +
           "' (accepted: lot, driving, imu, wheel, camera, bev, slot_detection, effects, "
-          "recorded_drive, noise_free)");
+          "recorded_drive, noise_free, lidar)");
   }
   if (node["noise_free"]) c.noise_free = node["noise_free"].as<bool>();
   {
@@ -561,6 +561,26 @@ SimConfig SimConfig::fromYaml(const YAML::Node& node, const std::string& context
     r.read("confidence_min", &s.confidence_min);
     r.finish();
     s.validate(context + ": slot_detection");
+  }
+  if (node["lidar"]) {
+    SectionReader r(node["lidar"], context + ": lidar");
+    LidarSimConfig& l = c.lidar;
+    r.read("enabled", &l.enabled);
+    r.read("rings", &l.rings);
+    r.read("vertical_min_deg", &l.vertical_min_deg);
+    r.read("vertical_max_deg", &l.vertical_max_deg);
+    r.read("scan_rate_hz", &l.scan_rate_hz);
+    r.read("azimuth_step_deg", &l.azimuth_step_deg);
+    r.read("firing_interval_s", &l.firing_interval_s);
+    r.read("max_range", &l.max_range);
+    r.read("min_range", &l.min_range);
+    r.read("range_sigma", &l.range_sigma);
+    r.read("car_dropout_probability", &l.car_dropout_probability);
+    r.read("surface_dropout_probability", &l.surface_dropout_probability);
+    r.read("p_v_l", &l.p_v_l);
+    r.read("yaw_v_l_deg", &l.yaw_v_l_deg);
+    r.finish();
+    l.validate(context);
   }
   if (node["effects"]) {
     if (!node["effects"].IsMap())
@@ -695,6 +715,38 @@ namespace {
 
 // The sensors of one drive through sim.world (world, plan or drive already set). `corner_z`
 // gives the floor height under a slot corner.
+// The LiDAR of the dataset (sim_lidar.h): scan start times at scan_rate_hz over the drive (a
+// scan must end within it) and scan i ray cast on demand, so a run that never asks pays nothing.
+void attachLidar(Simulation& sim, const BodyMotion& motion, double duration,
+                 const std::shared_ptr<LotWorld>& world) {
+  const LidarSimConfig& lidar = sim.config.lidar;
+  const Eigen::Vector3d& p_v_b = sim.config.imu.p_v_b;
+  Eigen::Isometry3d T_b_l = Eigen::Isometry3d::Identity();
+  T_b_l.linear() =
+      Eigen::AngleAxisd(lidar.yaw_v_l_deg * M_PI / 180.0, Eigen::Vector3d::UnitZ()).matrix();
+  T_b_l.translation() = lidar.p_v_l - p_v_b;  // body axes are the vehicle's
+  const double ground_z_b = -p_v_b.z();
+  auto simulator = std::make_shared<const LidarSimulator>(
+      world, lidar, T_b_l, [motion](double t) { return motion.T_w_b(t); },
+      [motion, ground_z_b](double t) {
+        // The floor under the car: the body's height minus its height above the ground.
+        return motion.T_w_b(t).translation().z() + ground_z_b;
+      },
+      sim.config.noise_free);
+  Dataset& d = sim.dataset;
+  const double period = 1.0 / lidar.scan_rate_hz;
+  for (int k = 0; (k + 1) * period <= duration + 1e-9; ++k)
+    d.lidar_scan_times.push_back(k * period);
+  d.lidar_calib = simulator->calib();
+  const std::vector<double> times = d.lidar_scan_times;
+  const std::uint64_t seed = sim.seed;
+  d.lidar_scan = [simulator, times, seed](std::size_t i) {
+    if (i >= times.size())
+      throw std::out_of_range("LiDAR scan " + std::to_string(i) + " out of range");
+    return simulator->scan(times[i], seed * 1000003ull + 500000ull + i);
+  };
+}
+
 void simulateSensors(Simulation& sim, const BodyMotion& motion, double duration,
                      const std::function<double(const WorldSlot&, int)>& corner_z,
                      const std::string& source) {
@@ -1070,6 +1122,7 @@ void simulateSensors(Simulation& sim, const BodyMotion& motion, double duration,
       return renderer->render(bev_poses[i], seed * 1000003ull + i);
     };
   }
+  attachLidar(sim, motion, duration, world_ptr);
 }
 
 }  // namespace

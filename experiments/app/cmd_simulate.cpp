@@ -59,6 +59,7 @@ double runOne(const std::string& lot, const std::string& maneuver, std::uint64_t
                                       : ds::simulate(lot, maneuver, seed, config);
   ds::DatasetWriteOptions options;
   options.write_bev_images = images;
+  options.write_lidar = config.lidar.enabled;
   ds::writeDataset(out.string(), sim.dataset, options);
   if (preview) writePreview(sim, out);
   const double seconds =
@@ -102,18 +103,21 @@ int runSimulate(const std::vector<std::string>& args) {
       "simulator config YAML (default: built-in = experiments/configs/sim/default.yaml)")(
       "noise-free", po::bool_switch(), "switch every sensor error off")(
       "preview", po::bool_switch(), "write preview_top.png and preview_frames.png")(
-      "images", po::bool_switch(), "write every BEV image to bev/NNNNNN.png");
+      "images", po::bool_switch(), "write every BEV image to bev/NNNNNN.png")(
+      "lidar", po::bool_switch(),
+      "write the simulated LiDAR scans (lidar/, lidar_frames.csv, lidar.yaml; = lidar.enabled)");
   po::variables_map vm;
   if (!parseArguments("simulate",
                       "--lot LOT --trajectory NAME [--seed K] --out DIR | --trajectory-file "
                       "FILE.tum [--seed K] --out DIR | --benchmark [--seed K ...] --out DIR "
-                      "[--config FILE] [--preview] [--images] [--noise-free]",
+                      "[--config FILE] [--preview] [--images] [--lidar] [--noise-free]",
                       options, {}, args, vm))
     return 0;
   if (out.empty()) throw std::invalid_argument("simulate: --out DIR is required");
   ds::SimConfig config =
       config_path.empty() ? ds::SimConfig{} : ds::SimConfig::loadYaml(config_path);
   if (vm["noise-free"].as<bool>()) config.noise_free = true;
+  if (vm["lidar"].as<bool>()) config.lidar.enabled = true;
   const bool preview = vm["preview"].as<bool>();
   const bool images = vm["images"].as<bool>();
   printNoiseParameters(config);

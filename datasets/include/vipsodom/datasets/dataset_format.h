@@ -20,6 +20,8 @@
 //                     comes from, -1 for a false positive or when unknown, for evaluation only)
 //   slots_gt.csv      id, type, occupancy, x0, y0, x1, y1, x2, y2, x3, y3   (world frame)
 //   bev/NNNNNN.png    optional BEV images, numbered as bev_frames.csv rows
+//   lidar_frames.csv  t                                   (optional: start time of every LiDAR
+//                     scan; with lidar.yaml and lidar/NNNNNN.bin, format in lidar_scan.h)
 //   <name>.csv        optional measurement channels for window modules: header `t,<columns>`,
 //                     then rows of numbers (measurement_channel.h)
 #pragma once
@@ -36,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "vipsodom/datasets/lidar_scan.h"
 #include "vipsodom/datasets/measurement_channel.h"
 #include "vipsodom/datasets/measurements.h"
 #include "vipsodom/datasets/trajectory_io.h"
@@ -124,6 +127,11 @@ struct Dataset {
   // not read it.
   std::vector<int> bev_slot_detection_truth_ids;
   std::vector<WorldSlotTruth> world_slots;  // may be empty
+  // LiDAR (optional, lidar_scan.h): scan start times, the sensor, and scan i on demand (the
+  // simulator ray casts it when asked; a read dataset loads lidar/NNNNNN.bin).
+  std::vector<double> lidar_scan_times;
+  std::optional<LidarCalib> lidar_calib;
+  std::function<LidarScan(std::size_t scan)> lidar_scan;
   // In-process sources can render the BEV image of frame i on demand (empty function when
   // the dataset has no images). A read dataset loads bev/NNNNNN.png through it.
   std::function<cv::Mat(std::size_t bev_frame)> bev_image;

@@ -15,6 +15,9 @@ namespace vipsodom::datasets {
 
 struct DatasetWriteOptions {
   bool write_bev_images = false;  // uses Dataset::bev_image for every BEV frame
+  // lidar_frames.csv, lidar.yaml and lidar/NNNNNN.bin from Dataset::lidar_scan (a dataset
+  // without LiDAR is an error).
+  bool write_lidar = false;
 };
 
 // Creates `directory` (and parents) if needed and writes every file of the format.

@@ -12,11 +12,14 @@ FactorKind betweenKind();
 FactorKind reprojectionKind();
 FactorKind psRegistrationKind();
 FactorKind imuWssKind();
+FactorKind lidarEdgeKind();
+FactorKind lidarPlaneKind();
 
 void registerBuiltinFactors() {
   FactorRegistry& registry = FactorRegistry::global();
   registry.add(marginalizationPriorKind(), /*add_if_missing=*/true);  // lives in graph/
-  for (auto make : {priorKind, betweenKind, reprojectionKind, psRegistrationKind, imuWssKind})
+  for (auto make : {priorKind, betweenKind, reprojectionKind, psRegistrationKind, imuWssKind,
+                    lidarEdgeKind, lidarPlaneKind})
     registry.add(make(), /*add_if_missing=*/true);
 }
 

@@ -28,6 +28,10 @@ pkg_check_modules(VIPSODOM_SQLITE3 REQUIRED IMPORTED_TARGET sqlite3)
 pkg_check_modules(VIPSODOM_ZSTD REQUIRED IMPORTED_TARGET libzstd)
 pkg_check_modules(VIPSODOM_LZ4 REQUIRED IMPORTED_TARGET liblz4)
 find_package(BZip2 REQUIRED)
+# k-d tree of the A-LOAM estimator (odometry/src/aloam_estimator.cpp), header-only. Debian:
+# libnanoflann-dev. Used privately (include path only), so the exported package does not need it.
+find_package(nanoflann REQUIRED)
+get_target_property(VIPSODOM_NANOFLANN_INCLUDE nanoflann::nanoflann INTERFACE_INCLUDE_DIRECTORIES)
 
 # yaml-cpp on Debian 12 exports the plain target name `yaml-cpp`.
 if(TARGET yaml-cpp::yaml-cpp)
@@ -54,6 +58,7 @@ vipsodom_add_library(frontend
 vipsodom_add_library(odometry
   PUBLIC_DEPS vipsodom::frontend vipsodom::factors vipsodom::datasets
               vipsodom::perception vipsodom::graph)
+target_include_directories(vipsodom_odometry PRIVATE ${VIPSODOM_NANOFLANN_INCLUDE})
 vipsodom_add_library(experiments
   PUBLIC_DEPS vipsodom::odometry vipsodom::datasets Boost::filesystem Threads::Threads)
 # The program version every run records in its config.yaml (run.program).

@@ -4,6 +4,7 @@
 
 #include <stdexcept>
 
+#include "vipsodom/odometry/aloam_estimator.h"
 #include "vipsodom/odometry/ekf_estimator.h"
 #include "vipsodom/odometry/sliding_window_config.h"
 #include "vipsodom/odometry/sliding_window_estimator.h"
@@ -12,7 +13,7 @@ namespace vipsodom::odometry {
 
 namespace {
 
-constexpr const char* kAccepted = "accepted: sliding_window, ekf";
+constexpr const char* kAccepted = "accepted: sliding_window, ekf, aloam";
 
 std::string estimatorKind(const YAML::Node& method_config, const std::string& context) {
   if (!method_config || !method_config.IsMap())
@@ -33,6 +34,7 @@ std::string estimatorKind(const YAML::Node& method_config, const std::string& co
 YAML::Node resolvedMethodConfig(const YAML::Node& method_config, const std::string& context) {
   const std::string kind = estimatorKind(method_config, context);
   if (kind == "ekf") return EkfEstimator::resolvedConfig(method_config, context);
+  if (kind == "aloam") return AloamEstimator::resolvedConfig(method_config, context);
   if (kind == "sliding_window") {
     YAML::Node resolved = SlidingWindowConfig::fromYaml(method_config, context).toYaml();
     if (method_config["description"])
@@ -47,6 +49,7 @@ std::unique_ptr<Estimator> makeEstimator(const YAML::Node& method_config,
                                          const std::string& context) {
   const std::string kind = estimatorKind(method_config, context);
   if (kind == "ekf") return EkfEstimator::fromMethodConfig(method_config, context);
+  if (kind == "aloam") return AloamEstimator::fromMethodConfig(method_config, context);
   if (kind == "sliding_window") return makeSlidingWindowEstimator(method_config, context);
   throw std::invalid_argument(context + ".estimator: unknown estimator '" + kind + "' (" +
                               kAccepted + ")");

@@ -4,6 +4,7 @@
 // `estimator` picks the implementation:
 //   sliding_window   the VIPS / VINS / VISSLAM family (odometry/sliding_window_estimator.h)
 //   ekf              the error-state EKF baseline (IMU + WSS, odometry/ekf_estimator.h)
+//   aloam            the LiDAR-only A-LOAM baseline (odometry/aloam_estimator.h)
 // Every other top-level block belongs to the chosen estimator, which rejects unknown keys
 // with a message naming the key and the accepted ones.
 #pragma once

@@ -169,7 +169,7 @@ TEST(SweepConfig, EveryShippedSweepFeedsEveryColumnOfItsTableLayout) {
   // of each shipped sweep (two trajectories, one seed) with made-up metrics, build its table.
   vipsodom::testing::TemporaryDirectory dir("sweep_layouts");
   const std::vector<std::tuple<std::string, TableLayout, std::vector<std::string>>> cases = {
-      {"main", TableLayout::kMain, {"EKF", "VISSLAM", "VINS", "VIPS-Odom"}},
+      {"main", TableLayout::kMain, {"EKF", "A-LOAM", "VISSLAM", "VINS", "VIPS-Odom"}},
       {"smoke", TableLayout::kMain, {"EKF", "VIPS-Odom"}},
       {"ablation", TableLayout::kAblation, {"VINS", "Ours(+front)", "Ours(+back)", "Ours(+both)"}},
       {"sensitivity",

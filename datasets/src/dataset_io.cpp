@@ -471,6 +471,19 @@ void writeDataset(const std::string& directory, const Dataset& d,
         throw std::runtime_error("cannot write " + (dir / "bev" / name).string());
     }
   }
+  if (options.write_camera_images) {
+    if (!d.camera_image) throw std::invalid_argument("writeDataset: dataset has no camera images");
+    for (std::size_t camera = 0; camera < d.calib.rig.size(); ++camera) {
+      if (d.camera_frame_times.empty() || d.camera_image(camera, 0).empty()) continue;
+      const fs::path camera_dir = dir / ("cam" + std::to_string(camera));
+      fs::create_directories(camera_dir);
+      for (std::size_t i = 0; i < d.camera_frame_times.size(); ++i) {
+        const fs::path file = camera_dir / cameraImageName(i);
+        if (!cv::imwrite(file.string(), d.camera_image(camera, i)))
+          throw std::runtime_error("cannot write " + file.string());
+      }
+    }
+  }
 }
 
 namespace {
@@ -514,6 +527,19 @@ BevSlotObservation parseSlotFields(const std::string& path, const CsvRow& row) {
 }
 
 }  // namespace
+
+std::string cameraImageName(std::size_t frame) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06zu.png", frame);
+  return name;
+}
+
+cv::Mat readGreyImage(const std::string& path) {
+  if (!fs::is_regular_file(path)) throw DatasetFormatError(path, 0, "camera image missing");
+  cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
+  if (image.empty()) throw DatasetFormatError(path, 0, "cannot decode the camera image");
+  return image;
+}
 
 Dataset readDataset(const std::string& directory) {
   const fs::path dir(directory);
@@ -637,6 +663,22 @@ Dataset readDataset(const std::string& directory) {
       cv::Mat image = cv::imread(bev_dir + name, cv::IMREAD_COLOR);
       if (image.empty()) throw DatasetFormatError(bev_dir + name, 0, "cannot read image");
       return image;
+    };
+  }
+  std::vector<std::string> camera_dirs;  // "" for a camera without images
+  for (std::size_t camera = 0; camera < d.calib.rig.size(); ++camera) {
+    const fs::path camera_dir = dir / ("cam" + std::to_string(camera));
+    camera_dirs.push_back(fs::is_directory(camera_dir) ? camera_dir.string() : "");
+  }
+  if (std::any_of(camera_dirs.begin(), camera_dirs.end(),
+                  [](const std::string& s) { return !s.empty(); })) {
+    const std::size_t frames = d.camera_frame_times.size();
+    d.camera_image = [camera_dirs, frames](std::size_t camera, std::size_t frame) {
+      if (camera >= camera_dirs.size() || frame >= frames)
+        throw std::out_of_range("camera image " + std::to_string(camera) + "/" +
+                                std::to_string(frame) + ": no such camera or frame");
+      if (camera_dirs[camera].empty()) return cv::Mat();
+      return readGreyImage((fs::path(camera_dirs[camera]) / cameraImageName(frame)).string());
     };
   }
   // Measurement channels (<name>.csv) are read when a module first asks for one.

@@ -10,6 +10,7 @@
 
 #include "vipsodom/datasets/bag/bag_dataset.h"
 #include "vipsodom/datasets/dataset_io.h"
+#include "vipsodom/datasets/euroc.h"
 #include "vipsodom/datasets/simulator.h"
 #include "vipsodom/datasets/trajectory_gen.h"
 
@@ -236,6 +237,9 @@ datasets::Dataset loadDataSource(const DataSource& source) {
     if (!fs::is_directory(source.directory)) {
       throw std::invalid_argument("--dataset " + source.directory + ": not a directory");
     }
+    // A EuRoC ASL folder (mav0/imu0/data.csv) is read as one; else the dataset format.
+    if (datasets::isEurocSequence(source.directory))
+      return datasets::datasetFromEuroc(source.directory);
     return datasets::readDataset(source.directory);
   }
   if (source.kind == DataSource::Kind::kBag) {

@@ -6,6 +6,7 @@
 
 #include <stdexcept>
 #include <string>
+#include <unordered_map>
 #include <unordered_set>
 
 #include "track_selection.h"
@@ -20,7 +21,7 @@ using detail::TrackSelection;
 class MeasurementTracker final : public FeatureTracker {
  public:
   MeasurementTracker(const FrontendConfig& config, const perception::CameraModel& camera)
-      : selection_(config, camera, /*remember_dead_ids=*/true) {}
+      : config_(config), selection_(config, camera, /*remember_dead_ids=*/true) {}
 
   FeatureFrame track(double t, const cv::Mat& /*image*/,
                      const std::vector<FeatureMeasurement>& measurements) override {
@@ -34,7 +35,8 @@ class MeasurementTracker final : public FeatureTracker {
                                     " has bit 62 set, which is reserved for slot-corner features");
       // A repeated id within one frame: the first observation counts.
       if (!m.uv.allFinite() || !seen.insert(m.id).second) continue;
-      (previous_ids_.count(m.id) ? continuing : fresh).push_back({m.id, m.uv});
+      const std::uint64_t id = outputId(t, m.id);
+      (previous_ids_.count(id) ? continuing : fresh).push_back({id, m.uv});
     }
     selection_.beginFrame(t);
     selection_.addContinuing(continuing);
@@ -55,8 +57,28 @@ class MeasurementTracker final : public FeatureTracker {
   }
 
  private:
+  static constexpr int kReacquisitionShift = 48;
+
+  // The id a measured id is output under (FrontendConfig::reacquire_lost_ids).
+  std::uint64_t outputId(double t, std::uint64_t measured) {
+    if (!config_.reacquire_lost_ids) return measured;
+    if (measured >> kReacquisitionShift)
+      throw std::invalid_argument("frontend (measurements): feature id " +
+                                  std::to_string(measured) + " at t=" + std::to_string(t) +
+                                  " is ≥ 2^48, which frontend.reacquire_lost_ids does not allow");
+    std::uint64_t& count = reacquisitions_[measured];
+    std::uint64_t id = measured + (count << kReacquisitionShift);
+    if (selection_.isDead(id)) {
+      ++count;
+      id = measured + (count << kReacquisitionShift);
+    }
+    return id;
+  }
+
+  FrontendConfig config_;
   TrackSelection selection_;
   std::unordered_set<std::uint64_t> previous_ids_;
+  std::unordered_map<std::uint64_t, std::uint64_t> reacquisitions_;
 };
 
 class ImageTracker final : public FeatureTracker {

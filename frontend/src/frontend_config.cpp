@@ -79,9 +79,10 @@ const std::vector<KeyReader>& keyReaders() {
       {"mode",
        [](const YAML::Node& n, const std::string& name, FrontendConfig& c) {
          const std::string v = readScalar<std::string>(n, name, "a string");
-         if (v != "measurements" && v != "images")
+         if (v != "measurements" && v != "images" && v != "auto")
            throw std::invalid_argument(name + ": unknown mode '" + v +
-                                       "'; accepted values: measurements, images" + lineOf(n));
+                                       "'; accepted values: measurements, images, auto" +
+                                       lineOf(n));
          c.mode = v;
        }},
       intKey("max_features", &FrontendConfig::max_features, 1),
@@ -109,6 +110,7 @@ const std::vector<KeyReader>& keyReaders() {
                 "> 0"),
       doubleKey("shi_tomasi_quality", &FrontendConfig::shi_tomasi_quality, openUnit, "in (0, 1)"),
       boolKey("clahe", &FrontendConfig::clahe),
+      boolKey("reacquire_lost_ids", &FrontendConfig::reacquire_lost_ids),
       boolKey("ps_features", &FrontendConfig::ps_features),
       doubleKey("ps_min_distance_px", &FrontendConfig::ps_min_distance_px, nonNegative, ">= 0"),
       doubleKey("keyframe_parallax_px", &FrontendConfig::keyframe_parallax_px, nonNegative, ">= 0"),
@@ -156,6 +158,7 @@ YAML::Node FrontendConfig::toYaml() const {
   n["forward_backward_max_px"] = forward_backward_max_px;
   n["shi_tomasi_quality"] = shi_tomasi_quality;
   n["clahe"] = clahe;
+  n["reacquire_lost_ids"] = reacquire_lost_ids;
   n["ps_features"] = ps_features;
   n["ps_min_distance_px"] = ps_min_distance_px;
   n["keyframe_parallax_px"] = keyframe_parallax_px;

@@ -1,4 +1,5 @@
 #include "vipsodom/odometry/standstill_init.h"
+#include "vipsodom/odometry/visual_inertial_init.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -350,6 +351,18 @@ InitResult initializeFromDataset(const datasets::Dataset& dataset, const InitCon
   if (!config.allow_moving_start) {
     still.message += "; moving start disabled (init.allow_moving_start: false)";
     return still;
+  }
+  if (dataset.wheel.empty() && !dataset.calib.rig.empty()) {
+    // Neither a standstill nor a wheel: initialize from the camera's motion (VINS-Mono style).
+    const auto& camera = dataset.calib.rig.camera(0);
+    const VisualInertialInitOptions options;
+    const std::vector<BearingFrame> frames =
+        bearingFramesOf(dataset, options.give_up_after_s + options.window_s);
+    InitResult visual =
+        initializeVisualInertial(frames, dataset.imu, dataset.calib.imu, dataset.calib.gravity,
+                                 camera.T_b_c, camera.model->intrinsics()[0], options);
+    visual.message = still.message + "; " + visual.message;
+    return visual;
   }
   InitResult moving = initializeMovingStart(dataset.imu, dataset.wheel, dataset.calib.wheel.p_b_o,
                                             dataset.calib.gravity, config, dataset.imu.front().t);

@@ -68,7 +68,7 @@ keyframe_min_tracked: 30
 
   const FrontendConfig again = FrontendConfig::fromYaml(c.toYaml());
   EXPECT_EQ(YAML::Dump(again.toYaml()), YAML::Dump(c.toYaml()));
-  EXPECT_EQ(c.toYaml().size(), 15u);  // every key of the block is written
+  EXPECT_EQ(c.toYaml().size(), 16u);  // every key of the block is written
 }
 
 TEST(FrontendConfig, UnknownKeyNamesContextKeyAndAcceptedKeys) {

@@ -62,8 +62,17 @@ WindowCore::WindowCore(const SlidingWindowConfig& config, const datasets::Datase
   if (!motion_)
     throw std::invalid_argument(
         "the sliding-window estimator needs a motion-model module (factors.imu_wss)");
-  tracker_ = frontend::makeFeatureTracker(config.frontend, *rig_.camera);
-  selector_ = std::make_unique<frontend::KeyframeSelector>(config.frontend, *rig_.camera);
+  frontend::FrontendConfig frontend_config = config.frontend;
+  if (frontend_config.mode == "auto")
+    frontend_config.mode = dataset.camera_image ? "images" : "measurements";
+  images_ = frontend_config.mode == "images";
+  if (images_ && !dataset_.camera_image)
+    throw std::invalid_argument("frontend.mode: images needs camera images, and dataset '" +
+                                dataset.name +
+                                "' has none (dataset format: cam0/NNNNNN.png; EuRoC: "
+                                "mav0/cam0/data.csv and data/)");
+  tracker_ = frontend::makeFeatureTracker(frontend_config, *rig_.camera);
+  selector_ = std::make_unique<frontend::KeyframeSelector>(frontend_config, *rig_.camera);
   output_.estimator = "sliding_window";
   setUpStages();
 }
@@ -99,13 +108,16 @@ RunOutput WindowCore::run() {
     return std::move(output_);
   }
   event(init.t_end, "init", init.mode + ": " + init.message);
+  if (config_.frontend.mode == "auto")
+    event(init.t_end, "info",
+          std::string("frontend.mode auto: ") + (images_ ? "images" : "measurements"));
   init_ = init;
   groupFeatures();
 
   double t_previous = -1.0;
   for (std::size_t frame = 0; frame < dataset_.camera_frame_times.size(); ++frame) {
     const double t = dataset_.camera_frame_times[frame];
-    if (init.mode == "moving" && t < init.t_end - 1e-9) continue;        // no state before init
+    if (init.mode != "standstill" && t < init.t_end - 1e-9) continue;    // no state before init
     if (t_previous >= 0.0 && t <= t_previous) continue;                  // duplicate frame time
     if (!motion_->covers(t_previous >= 0.0 ? t_previous : t, t)) break;  // motion data ended
     processFrame(frame, t);
@@ -175,8 +187,9 @@ void WindowCore::processFrame(std::size_t frame_index, double t) {
   timer.end(motion_stage_);
 
   // 2. Front end, then every module adds the factors of the frame's measurements.
-  static const cv::Mat kNoImage;
-  frontend::FeatureFrame features = tracker_->track(t, kNoImage, frame_features_[frame_index]);
+  // Image mode: the frame's cam0 image (decoding it is part of the front end's share).
+  const cv::Mat image = images_ ? dataset_.camera_image(0, frame_index) : cv::Mat();
+  frontend::FeatureFrame features = tracker_->track(t, image, frame_features_[frame_index]);
   timer.end(frontend_stage_);
   window_.push_back(frame);
   NewFrame input{window_.back(), frame_index, starts_window, predicted_pose, features};

@@ -66,6 +66,7 @@ class WindowCore {
   int marginalization_stage_ = 0;
   CeresBackend backend_;
   std::unique_ptr<frontend::FeatureTracker> tracker_;
+  bool images_ = false;  // frontend.mode: images (the tracker gets Dataset::camera_image)
   std::unique_ptr<frontend::KeyframeSelector> selector_;
   InitResult init_;
   std::vector<std::vector<frontend::FeatureMeasurement>> frame_features_;

@@ -20,6 +20,10 @@
 //                     comes from, -1 for a false positive or when unknown, for evaluation only)
 //   slots_gt.csv      id, type, occupancy, x0, y0, x1, y1, x2, y2, x3, y3   (world frame)
 //   bev/NNNNNN.png    optional BEV images, numbered as bev_frames.csv rows
+//   camK/NNNNNN.png   optional camera images of camera K (index into calib.yaml `cameras`;
+//                     cam0 = the front camera the front end tracks), numbered as
+//                     camera_frames.csv rows (0-based); 8-bit grey or colour. Read lazily, one
+//                     image at a time (Dataset::camera_image)
 //   <name>.csv        optional measurement channels for window modules: header `t,<columns>`,
 //                     then rows of numbers (measurement_channel.h)
 #pragma once
@@ -127,6 +131,13 @@ struct Dataset {
   // In-process sources can render the BEV image of frame i on demand (empty function when
   // the dataset has no images). A read dataset loads bev/NNNNNN.png through it.
   std::function<cv::Mat(std::size_t bev_frame)> bev_image;
+  // Camera images on demand: the image of camera `camera` (index into calib.rig) at row
+  // `frame` of camera_frame_times, 8-bit grey (CV_8UC1). Empty function when the dataset has
+  // no images, an empty Mat for a camera it has no images of. A read dataset loads
+  // camK/NNNNNN.png (EuRoC: mav0/camK/data/<file> of data.csv) through it; a missing or
+  // unreadable image throws DatasetFormatError naming the file, a frame index out of range
+  // std::out_of_range. Nothing is kept in memory.
+  std::function<cv::Mat(std::size_t camera, std::size_t frame)> camera_image;
   // Measurement channels by name (measurement_channel.h), for window modules: in memory
   // (simulator, tests), else `<name>.csv` of the directory the dataset was read from.
   std::map<std::string, MeasurementChannel> channels;

@@ -15,6 +15,9 @@ namespace vipsodom::datasets {
 
 struct DatasetWriteOptions {
   bool write_bev_images = false;  // uses Dataset::bev_image for every BEV frame
+  // Writes camK/NNNNNN.png for every camera frame of every camera the dataset has images of
+  // (Dataset::camera_image; a camera whose first image is empty has none).
+  bool write_camera_images = false;
 };
 
 // Creates `directory` (and parents) if needed and writes every file of the format.
@@ -25,5 +28,10 @@ Dataset readDataset(const std::string& directory);
 // Individual files, for tools and tests.
 void writeCalibYaml(const std::string& path, const DatasetCalib& calib);
 DatasetCalib readCalibYaml(const std::string& path);
+// "NNNNNN.png" of camera frame `frame` (camK/ and bev/ numbering).
+std::string cameraImageName(std::size_t frame);
+// An image file as 8-bit grey; DatasetFormatError naming the file when it is missing or
+// cannot be decoded.
+cv::Mat readGreyImage(const std::string& path);
 
 }  // namespace vipsodom::datasets

@@ -42,9 +42,11 @@ struct FeatureFrame {
 // Block `frontend` of a method config. Missing keys keep these defaults; unknown keys and bad
 // values throw std::invalid_argument naming context + key.
 struct FrontendConfig {
-  std::string mode = "measurements";  // measurements | images
-  int max_features = 110;             // N (paper's sensitivity study: 50, 110, 200)
-  double min_distance_px = 30.0;      // between kept features (VINS MIN_DIST)
+  // measurements | images | auto (the estimator picks images when the dataset has camera
+  // images, else measurements; makeFeatureTracker needs one of the first two).
+  std::string mode = "measurements";
+  int max_features = 110;         // N (paper's sensitivity study: 50, 110, 200)
+  double min_distance_px = 30.0;  // between kept features (VINS MIN_DIST)
   // Outlier rejection: fundamental-matrix RANSAC on undistorted bearings between consecutive
   // frames, threshold in pixel-equivalent units (angle × focal length).
   bool ransac = true;
@@ -56,6 +58,12 @@ struct FrontendConfig {
   double forward_backward_max_px = 0.5;
   double shi_tomasi_quality = 0.01;
   bool clahe = false;
+  // Measurement mode only. Pre-tracked ids that are stable for a physical point (a detected
+  // calibration grid, euroc-imu-april) drop out of single frames and come back. false (VINS):
+  // an id missing from an output frame is never output again. true: it comes back as a new
+  // track, output id = id + k·2⁴⁸ for its k-th re-acquisition (input ids must be < 2⁴⁸), so an
+  // output id is still one unbroken track.
+  bool reacquire_lost_ids = false;
   // Slot corners from the BEV as extra features (paper's "front" ablation switch).
   bool ps_features = true;
   double ps_min_distance_px = 10.0;  // a slot corner replaces ordinary features nearer than this

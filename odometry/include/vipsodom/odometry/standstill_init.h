@@ -77,7 +77,7 @@ struct InitConfig {
 
 struct InitResult {
   bool found = false;
-  std::string mode;      // "standstill" | "moving" | "" (not found)
+  std::string mode;      // "standstill" | "moving" | "visual_inertial" | "" (not found)
   double t_start = 0.0;  // first sample used
   double t_end = 0.0;    // the state below holds at this time (last sample used)
   Eigen::Quaterniond q_w_b = Eigen::Quaterniond::Identity();
@@ -117,7 +117,9 @@ InitResult initializeMovingStart(const std::vector<datasets::ImuSample>& imu,
                                  const Eigen::Vector3d& p_b_o, double gravity,
                                  const InitConfig& config, double t_from = -1e300);
 
-// Standstill first; without one (and with allow_moving_start) the moving start. Throws
+// Standstill first; without one (and with allow_moving_start) the moving start from the wheel
+// or, for a dataset without wheel samples, the visual-inertial initialization from cam0's
+// pre-tracked features (visual_inertial_init.h; InitResult::mode "visual_inertial"). Throws
 // std::invalid_argument for a dataset without IMU samples.
 InitResult initializeFromDataset(const datasets::Dataset& dataset, const InitConfig& config);
 

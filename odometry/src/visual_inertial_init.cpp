@@ -37,12 +37,6 @@ Vector3d logSO3(const Matrix3d& R) {
   return aa.angle() * aa.axis();
 }
 
-Matrix3d expSO3(const Vector3d& w) {
-  const double angle = w.norm();
-  if (angle < 1e-12) return Matrix3d::Identity();
-  return Eigen::AngleAxisd(angle, w / angle).toRotationMatrix();
-}
-
 // Multi-view linear triangulation (DLT) of normalized observations; nullopt when behind a
 // camera or when the largest ray angle is below min_angle_rad.
 std::optional<Vector3d> triangulate(

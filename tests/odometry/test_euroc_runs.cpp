@@ -81,10 +81,36 @@ TEST(EurocRealRuns, AprilInitializesFromMotion) {
   const double gt_speed = (d.groundtruth[k + 2].p - d.groundtruth[k - 2].p).norm() /
                           (d.groundtruth[k + 2].t - d.groundtruth[k - 2].t);
   EXPECT_NEAR(init.v_w_b.norm(), gt_speed, 0.15) << init.message;
-  // A MEMS gyro's turn-on bias is < 1 °/s; the ADIS16448 in EuRoC shows ~0.01 rad/s.
-  EXPECT_LT(init.gyro_bias.norm(), 0.05) << init.message;
+  // The same VI-sensor's gyro bias in EuRoC V1_01's ground truth (state_groundtruth_estimate0,
+  // bgx..bgz) is (−0.0022, 0.0215, 0.0770) rad/s; between power-ups it moves by a few 0.01
+  // rad/s (approximate: the ADIS16448 data sheet states no turn-on repeatability).
+  EXPECT_LT((init.gyro_bias - Eigen::Vector3d(-0.0022, 0.0215, 0.0770)).norm(), 0.03)
+      << init.message;
   std::cout << "euroc-imu-april init after " << t_init << " s: " << init.message
             << "; ground-truth speed " << gt_speed << " m/s\n";
+}
+
+TEST(EurocRealRuns, AprilWholeRunFromMotion) {
+  VIPSODOM_REQUIRE_SHARED_DATA(path, "euroc-imu-april");
+  const datasets::Dataset d = datasets::datasetFromEuroc(path);
+  const RunOutput output = makeEstimator(vinsEuroc(), "vins_euroc.yaml")->run(d);
+  ASSERT_FALSE(output.failed) << output.failure_reason;
+  EXPECT_EQ(initEvent(output).rfind("visual_inertial", 0), 0u) << initEvent(output);
+  ASSERT_FALSE(output.trajectory.empty());
+  EXPECT_LE(output.trajectory.front().t - d.camera_frame_times.front(), 3.0);
+  // groundtruth_pnp.tum is in the AprilGrid's frame, whose z is not vertical (the grid hangs
+  // tilted: gravity points along ≈ −(0.02, 0.97, 0.24) there), so a yaw-only (posyaw)
+  // alignment cannot match a gravity-aligned estimate; SE(3) alignment is the fair ATE here.
+  experiments::EvaluationOptions options;
+  options.alignment = experiments::AlignmentMode::kSe3;
+  const auto evaluation =
+      experiments::evaluateTrajectory(d.groundtruth, output.trajectory, options);
+  EXPECT_GT(evaluation.path_length, 25.0);  // README: 30.5 m of handheld motion
+  EXPECT_LE(evaluation.ate.rmse, 0.05);     // issue 21's bound (VINS-Mono class)
+  std::cout << "euroc-imu-april vins_euroc: SE(3) ATE RMSE " << evaluation.ate.rmse << " m over "
+            << evaluation.path_length << " m, first pose "
+            << output.trajectory.front().t - d.camera_frame_times.front()
+            << " s after the first frame\n";
 }
 
 }  // namespace

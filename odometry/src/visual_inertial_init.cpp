@@ -10,6 +10,7 @@
 #include <opencv2/calib3d.hpp>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include "vipsodom/factors/imu_wss_preintegration.h"
 #include "vipsodom/frontend/frontend.h"
@@ -396,7 +397,13 @@ InitResult attempt(const std::vector<const BearingFrame*>& frames,
     return pre;
   };
   // Gyro bias: Log(ΔR(b_g)ᵀ R_bi_bj) = J_R δb_g, least squares over the pairs.
-  std::vector<factors::ImuWssPreintegration> pre = preintegrate(Vector3d::Zero());
+  std::vector<factors::ImuWssPreintegration> pre;
+  try {
+    pre = preintegrate(Vector3d::Zero());
+  } catch (const std::invalid_argument& error) {  // IMU gap or samples not covering a pair
+    result.message = std::string("preintegration: ") + error.what();
+    return result;
+  }
   Matrix3d AtA = Matrix3d::Zero();
   Vector3d Atb = Vector3d::Zero();
   for (std::size_t k = 0; k + 1 < n; ++k) {

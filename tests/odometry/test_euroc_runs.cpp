@@ -36,7 +36,18 @@ std::string initEvent(const RunOutput& output) {
 TEST(EurocRealRuns, MicroStandstillStaysPut) {
   VIPSODOM_REQUIRE_SHARED_DATA(path, "euroc-v101-micro");
   const datasets::Dataset d = datasets::datasetFromEuroc(path);
-  const RunOutput output = makeEstimator(vinsEuroc(), "vins_euroc.yaml")->run(d);
+  // A MAV standing on the floor with its rotors spinning is not a parked car: measured on these
+  // 4.7 s, the per-0.5 s spread reaches 0.10 rad/s (gyro x) and 1.3 m/s² (accel y) while the
+  // block means stay within 0.003 rad/s and 0.09 m/s². Limits: ~1.5× those spreads and ~3×
+  // those mean changes, over 0.5 s blocks (100 samples at 200 Hz). They are not vins_euroc's
+  // defaults because they also accept the slow first 1.5 s of the handheld euroc-imu-april.
+  YAML::Node method = vinsEuroc();
+  method["init"]["block_s"] = 0.5;
+  method["init"]["max_gyro_std"] = 0.15;
+  method["init"]["max_accel_std"] = 1.5;
+  method["init"]["max_gyro_mean_change"] = 0.01;
+  method["init"]["max_accel_mean_change"] = 0.3;
+  const RunOutput output = makeEstimator(method, "vins_euroc.yaml")->run(d);
   ASSERT_FALSE(output.failed) << output.failure_reason;
   EXPECT_EQ(initEvent(output).rfind("standstill", 0), 0u) << initEvent(output);
   ASSERT_GE(output.trajectory.size(), 90u);  // every one of the 95 frames after the init

@@ -65,7 +65,7 @@ TEST(VisualInertialInit, RecoversVelocityTiltAndGyroBiasOfExactMotion) {
   const double focal = 460.0;
   std::vector<BearingFrame> frames;
   for (int k = 0; k <= 20 * 3; ++k) {
-    const double t = 0.02 + k / 20.0;
+    const double t = 0.0225 + k / 20.0;  // between IMU samples, as real camera stamps
     BearingFrame frame;
     frame.t = t;
     const Matrix3d R_w_c = rotation(t) * T_b_c.linear();

@@ -30,16 +30,7 @@ factors:
   ps_registration: {enabled: false}
 slots:
   enabled: false
-# A MAV standing on the floor with its rotors spinning is not a parked car: measured on the
-# first 4.7 s of EuRoC V1_01 (../shared/data/euroc-v101-micro, at rest until lift-off at
-# ~5.3 s), the per-0.5 s spread reaches 0.10 rad/s (gyro x) and 1.3 m/s² (accel y) while the
-# block means stay within 0.003 rad/s and 0.09 m/s². Limits: ~1.5× those spreads and ~3× those
-# mean changes, over 0.5 s blocks (100 samples at 200 Hz, so the vibration averages out).
-# A handheld or flying start still fails the gyro-mean test and goes to the
-# visual-inertial initialization from motion.
-init:
-  block_s: 0.5
-  max_gyro_std: 0.15
-  max_accel_std: 1.5
-  max_gyro_mean_change: 0.01
-  max_accel_mean_change: 0.3
+# No `init:` block: the default standstill limits (a parked car's) reject a slow handheld start
+# (euroc-imu-april), which then initializes from motion. A MAV resting with its rotors
+# spinning (euroc-v101-micro) vibrates beyond them: run it with the limits of
+# tests/odometry/test_euroc_runs.cpp (README, "Real EuRoC data").

@@ -258,6 +258,15 @@ Sfm structureFromMotion(const std::vector<const BearingFrame*>& frames, double f
     sfm.poses[k].p_c0_c = -R_c_c0.transpose() * t;
   }
   for (const auto& [id, p] : points) sfm.points[id] = Vector3d(p[0], p[1], p[2]);
+  // Quality gate: the RMS reprojection error (pixel equivalents; Huber-weighted cost, so an
+  // approximation of the plain RMS) must stay below the landmark outlier limit.
+  const double rms_px = std::sqrt(2.0 * summary.final_cost / std::max(1, summary.num_residuals));
+  if (!(rms_px <= options.max_reprojection_px)) {
+    sfm.poses.clear();
+    sfm.message = "bundle adjustment: RMS reprojection " + std::to_string(rms_px) + " px > " +
+                  std::to_string(options.max_reprojection_px) + " px";
+    return sfm;
+  }
   std::ostringstream msg;
   msg.precision(3);
   msg << n << " frames, " << sfm.points.size() << " points, reference frame " << reference
@@ -534,7 +543,7 @@ std::vector<BearingFrame> bearingFramesOf(const datasets::Dataset& dataset, doub
       BearingFrame frame;
       frame.t = t;
       for (const auto& f : tracker->track(t, dataset.camera_image(0, k), {}).features)
-        frame.bearings_c[f.id] = f.bearing_c;
+        if (f.bearing_c.z() > 0.1) frame.bearings_c[f.id] = f.bearing_c;
       frames.push_back(std::move(frame));
     }
     return frames;
@@ -547,7 +556,9 @@ std::vector<BearingFrame> bearingFramesOf(const datasets::Dataset& dataset, doub
     for (; index < dataset.features.size() && dataset.features[index].t <= t + 1e-6; ++index) {
       const auto& feature = dataset.features[index];
       Vector3d bearing;
-      if (feature.camera == 0 && camera.unproject(feature.uv, &bearing))
+      // Rays far off the optical axis (a fisheye's rim) have no usable normalized-plane
+      // coordinates for the SfM (x/z explodes): the same limit as the front end's RANSAC.
+      if (feature.camera == 0 && camera.unproject(feature.uv, &bearing) && bearing.z() > 0.1)
         frame.bearings_c[static_cast<std::uint64_t>(feature.feature_id)] = bearing;
     }
     frames.push_back(std::move(frame));

@@ -258,9 +258,15 @@ TEST(StandstillInit, NoStandstillAndNoWheelIsReportedNotThrown) {
       firstTimeWhen(sim, [](const auto& state) { return std::abs(state.accel) > 0.5; });
   datasets::Dataset d = startingAt(sim.dataset, t_cut);
   d.wheel.clear();
+  // Without a wheel the visual-inertial initialization from motion is tried (issue 21; its
+  // accuracy is tested in test_visual_inertial_init.cpp and test_euroc_runs.cpp): either it
+  // succeeds or its failure is reported, never thrown.
   const InitResult r = initializeFromDataset(d, InitConfig{});
-  EXPECT_FALSE(r.found);
-  EXPECT_NE(r.message.find("no wheel-speed samples"), std::string::npos) << r.message;
+  if (r.found) {
+    EXPECT_EQ(r.mode, "visual_inertial") << r.message;
+  } else {
+    EXPECT_NE(r.message.find("visual-inertial"), std::string::npos) << r.message;
+  }
   InitConfig no_moving;
   no_moving.allow_moving_start = false;
   const InitResult r2 = initializeFromDataset(startingAt(sim.dataset, t_cut), no_moving);

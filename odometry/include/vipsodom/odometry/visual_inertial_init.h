@@ -14,8 +14,9 @@
 //      gravity refined on its sphere of radius g (two tangent directions, 4 iterations).
 // The result is the state at the last frame of the window: attitude (gravity-aligned, yaw of
 // the body x axis 0, as the standstill start), velocity, gyro bias; position 0; accel bias 0.
-// A window that fails a check (too few tracks or parallax, PnP failure, scale ≤ 0, |g| off by
-// more than 1 m/s² before refinement) is retried starting 0.5 s later.
+// A window that fails a check (too few tracks or parallax, PnP failure, BA RMS reprojection
+// above max_reprojection_px, scale ≤ 0, |g| off by more than 1 m/s² before refinement) is
+// retried starting 0.5 s later.
 #pragma once
 
 #include <Eigen/Core>
@@ -40,7 +41,7 @@ struct VisualInertialInitOptions {
   double give_up_after_s = 10.0;     // no attempt starts later than this after the first frame
   double min_parallax_px = 30.0;     // reference pair (VINS-Mono: 30 px at focal 460)
   int min_common_tracks = 30;        // reference pair and PnP
-  double max_reprojection_px = 3.0;  // a point beyond this after the BA is not used
+  double max_reprojection_px = 3.0;  // BA RMS reprojection limit (landmarks' outlier limit)
 };
 
 // `frames` in time order, `imu` covering them. T_b_c: cam0 in the body (IMU) frame,

@@ -18,6 +18,9 @@ struct DatasetWriteOptions {
   // lidar_frames.csv, lidar.yaml and lidar/NNNNNN.bin from Dataset::lidar_scan (a dataset
   // without LiDAR is an error).
   bool write_lidar = false;
+  // Writes camK/NNNNNN.png for every camera frame of every camera the dataset has images of
+  // (Dataset::camera_image; a camera whose first image is empty has none).
+  bool write_camera_images = false;
 };
 
 // Creates `directory` (and parents) if needed and writes every file of the format.
@@ -28,5 +31,10 @@ Dataset readDataset(const std::string& directory);
 // Individual files, for tools and tests.
 void writeCalibYaml(const std::string& path, const DatasetCalib& calib);
 DatasetCalib readCalibYaml(const std::string& path);
+// "NNNNNN.png" of camera frame `frame` (camK/ and bev/ numbering).
+std::string cameraImageName(std::size_t frame);
+// An image file as 8-bit grey; DatasetFormatError naming the file when it is missing or
+// cannot be decoded.
+cv::Mat readGreyImage(const std::string& path);
 
 }  // namespace vipsodom::datasets

@@ -8,6 +8,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "common/lidar_world_testing.h"
 #include "vipsodom/datasets/dataset_io.h"
 #include "vipsodom/datasets/sim_lidar.h"
 #include "vipsodom/datasets/simulator.h"
@@ -23,19 +24,7 @@ std::shared_ptr<const LotWorld> boxRoom() {
   world->size_x = kRoomX;
   world->size_y = kRoomY;
   world->ceiling_height = kCeiling;
-  auto wall = [&](double cx, double cy, double hx, double hy) {
-    WorldBox b;
-    b.kind = BoxKind::kWall;
-    b.center = {cx, cy};
-    b.half_size = {hx, hy};
-    b.z_min = 0.0;
-    b.z_max = kCeiling;
-    world->boxes.push_back(b);
-  };
-  wall(-0.5, kRoomY / 2, 0.5, kRoomY / 2 + 1);
-  wall(kRoomX + 0.5, kRoomY / 2, 0.5, kRoomY / 2 + 1);
-  wall(kRoomX / 2, -0.5, kRoomX / 2 + 1, 0.5);
-  wall(kRoomX / 2, kRoomY + 0.5, kRoomX / 2 + 1, 0.5);
+  vipsodom::testing::addEnclosingWalls(*world, kRoomX, kRoomY, kCeiling);
   return world;
 }
 

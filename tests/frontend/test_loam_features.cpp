@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "common/lidar_world_testing.h"
 #include "vipsodom/datasets/sim_lidar.h"
 #include "vipsodom/frontend/loam_features.h"
 
@@ -22,20 +23,13 @@ using datasets::WorldBox;
 constexpr double kX = 16.0, kY = 10.0, kH = 3.0;
 
 WorldBox box(double cx, double cy, double hx, double hy) {
-  WorldBox b;
-  b.kind = BoxKind::kWall;
-  b.center = {cx, cy};
-  b.half_size = {hx, hy};
-  b.z_min = 0.0;
-  b.z_max = kH;
-  return b;
+  return vipsodom::testing::floorBox(BoxKind::kWall, cx, cy, hx, hy, kH);
 }
 
 std::shared_ptr<LotWorld> room() {
   auto world = std::make_shared<LotWorld>();
   world->ceiling_height = kH;
-  world->boxes = {box(-0.5, kY / 2, 0.5, kY / 2 + 1), box(kX + 0.5, kY / 2, 0.5, kY / 2 + 1),
-                  box(kX / 2, -0.5, kX / 2 + 1, 0.5), box(kX / 2, kY + 0.5, kX / 2 + 1, 0.5)};
+  vipsodom::testing::addEnclosingWalls(*world, kX, kY, kH);
   return world;
 }
 

@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "common/lidar_world_testing.h"
 #include "vipsodom/datasets/sim_lidar.h"
 #include "vipsodom/datasets/simulator.h"
 #include "vipsodom/odometry/aloam_estimator.h"
@@ -19,13 +20,7 @@ using datasets::LotWorld;
 using datasets::WorldBox;
 
 WorldBox box(double cx, double cy, double hx, double hy, double height) {
-  WorldBox b;
-  b.kind = BoxKind::kPillar;
-  b.center = {cx, cy};
-  b.half_size = {hx, hy};
-  b.z_min = 0.0;
-  b.z_max = height;
-  return b;
+  return vipsodom::testing::floorBox(BoxKind::kPillar, cx, cy, hx, hy, height);
 }
 
 // A 40 m × 24 m hall (ceiling 3 m) with a row of pillars and two parked-car-sized boxes: every
@@ -33,8 +28,7 @@ WorldBox box(double cx, double cy, double hx, double hy, double height) {
 std::shared_ptr<LotWorld> hall() {
   auto world = std::make_shared<LotWorld>();
   world->ceiling_height = 3.0;
-  world->boxes = {box(-0.5, 12, 0.5, 13, 3), box(40.5, 12, 0.5, 13, 3), box(20, -0.5, 21, 0.5, 3),
-                  box(20, 24.5, 21, 0.5, 3)};
+  vipsodom::testing::addEnclosingWalls(*world, 40, 24, 3);
   for (double x = 6; x < 38; x += 8) world->boxes.push_back(box(x, 16, 0.3, 0.3, 3));
   world->boxes.push_back(box(14, 6, 2.3, 0.95, 1.5));
   world->boxes.push_back(box(27, 5, 2.3, 0.95, 1.5));
@@ -98,8 +92,9 @@ TEST(Aloam, ScanToScanRegistrationRecoversAKnownMotion) {
   // Tolerance: a few hundred planar residuals with 3 cm range noise pin a pose to millimetres,
   // but scan-to-scan matching is LOAM's coarse stage (the partners of a point are single
   // points of the previous scan's sparse rings, 2° apart); the map refines it. 3 cm / 0.3° per
-  // 0.2 m step (a first version asked 2 cm and saw 2.2 cm once: this bound was loosened then). The first pair starts from zero motion (no
-  // velocity yet) and A-LOAM's 2 × 4 iterations do not fully converge over 0.2 m: 5 cm / 0.5°.
+  // 0.2 m step (a first version asked 2 cm and saw 2.2 cm once: this bound was loosened then). The
+  // first pair starts from zero motion (no velocity yet) and A-LOAM's 2 × 4 iterations do not fully
+  // converge over 0.2 m: 5 cm / 0.5°.
   expectRelativeMotion(out, 1, 0.05, 0.5);
   expectRelativeMotion(out, 2, 0.03, 0.3);
 }

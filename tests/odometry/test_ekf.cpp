@@ -298,7 +298,7 @@ TEST(EkfEstimator, ConfigErrorsNameTheKey) {
       errorOf("{estimator: ekf, backend: {window_size: 3}}").find("backend: unknown top-level key"),
       std::string::npos);
   EXPECT_NE(errorOf("{estimator: kalman}")
-                .find("unknown estimator 'kalman' (accepted: sliding_window, ekf)"),
+                .find("unknown estimator 'kalman' (accepted: sliding_window, ekf, aloam)"),
             std::string::npos);
   EXPECT_NE(errorOf("{method: ekf}").find("m.yaml.estimator: missing"), std::string::npos);
   EXPECT_NE(errorOf("[1, 2]").find("expected a map"), std::string::npos);

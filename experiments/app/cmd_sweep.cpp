@@ -47,11 +47,11 @@ int runSweepCommand(const std::vector<std::string>& args) {
   po::positional_options_description positional;
   positional.add("sweep", 1);
   po::variables_map vm;
-  if (!parseArguments(
-          "sweep",
-          "SWEEP.yaml|NAME [--jobs|-j N] [--results DIR] [--emit-jobs FILE] "
-          "[--dry-run] [--timeout S] [--wait S] [--progress auto|bar|lines] [--cache DIR | --no-cache]",
-          options, positional, args, vm)) {
+  if (!parseArguments("sweep",
+                      "SWEEP.yaml|NAME [--jobs|-j N] [--results DIR] [--emit-jobs FILE] "
+                      "[--dry-run] [--timeout S] [--wait S] [--progress auto|bar|lines] [--cache "
+                      "DIR | --no-cache]",
+                      options, positional, args, vm)) {
     return 0;
   }
   const ex::SweepConfig config = ex::loadSweepConfig(ex::resolveSweepPath(sweep));

@@ -18,12 +18,13 @@ frontend:
   ransac_threshold_px: 1.0
   ps_features: false
   keyframe_parallax_px: 10
-  keyframe_min_tracked: 20
+  keyframe_min_tracked: 20        # VINS-Mono feature_manager: keyframe when < 20 tracked
 backend:
   mode: window
-  window_size: 10
-  solver: {linear_solver: DENSE_SCHUR, max_iterations: 8}
+  window_size: 10                 # VINS-Mono WINDOW_SIZE 10
+  solver: {linear_solver: DENSE_SCHUR, max_iterations: 8}   # VINS-Mono euroc_config max_num_iterations 8
 factors:
+  # Cauchy 1.0: VINS-Mono estimator.cpp CauchyLoss(1.0) on the projection factors.
   reprojection: {enabled: true, pixel_sigma: 1.5, loss: {type: cauchy, scale: 1.0}}
   imu_wss: {enabled: true, use_wss: false}
   marginalization_prior: {enabled: true}

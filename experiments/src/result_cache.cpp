@@ -216,8 +216,9 @@ bool restoreCachedRun(const fs::path& cache_directory, const RunRequest& request
     std::vector<std::pair<std::string, std::string>> extra;
     for (const auto& file : fs::directory_iterator(entry)) {
       const std::string name = file.path().filename().string();
+      // timings.csv is written again from the metrics' timings by writeRunFiles.
       if (name == kIdentityFile || name == kMetricsFile || name == kTrajectoryFile ||
-          name == kConfigFile || !file.is_regular_file())
+          name == kConfigFile || name == kTimingsFile || !file.is_regular_file())
         continue;
       std::string content = readText(file.path());
       if (name == kLogFile) {
